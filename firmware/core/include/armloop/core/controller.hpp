@@ -1,0 +1,135 @@
+// The real-time boundary of the firmware: one call from what the bus layer
+// gathered this tick (JointFeedback + OperatorRequest) to what goes back to
+// the drives (ControlOutput).
+//
+//   control_step(const ControllerParams&, ControllerWorkspace&, feedback, request, out)
+//
+// Pinocchio-style split: ControllerParams is built once at set-up and never
+// changes; ControllerWorkspace holds all mutable state and is allocated once.
+//
+// Rules of the tick (ODrive firmware style; hold for everything this calls):
+//   - no allocation, no locks, no system calls, no logging, no exceptions;
+//   - problems latch fault bits (armloop/core/faults.hpp); any latched bit
+//     forces zero torque and MODE_FAULT until the operator clears faults;
+//   - every torque leaving the call is finite and within +-tau_max.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "armloop/core/asmc.hpp"
+#include "armloop/core/faults.hpp"
+#include "armloop/core/trajectory.hpp"
+#include "armloop/core/types.hpp"
+
+namespace armloop {
+
+// Values equal arm_status_t.MODE_* and CONTROLLER_*.
+enum class LoopMode : int8_t { kIdle = 0, kHold = 1, kTrack = 2, kFault = 3 };
+enum class ControllerKind : int8_t { kNone = 0, kAsmc = 1 };
+
+template <int N>
+struct SafetyLimits {
+  Vec<N> tau_max;                         // N m, joint-side saturation (> 0)
+  uint32_t encoder_stale_ticks = 3;       // latch kEncoderStale when a joint's estimate is older
+  uint32_t heartbeat_timeout_ticks = 250; // latch kHeartbeatLost when older (ticks)
+  double tracking_error_limit_rad = 0.35; // latch kTrackingLimit when |q - q_d| exceeds it
+  double start_pose_tolerance_rad = 0.05; // CMD_START refused beyond this (mode unchanged)
+};
+
+template <int N, class Model>
+struct ControllerParams {
+  Model model;            // nominal rigid-body model (no friction)
+  AsmcGains<N> gains;
+  SafetyLimits<N> limits;
+  double dt = 1e-3;       // s, loop period
+};
+
+// What the bus layer knows at the start of a tick, already in joint units.
+template <int N>
+struct JointFeedback {
+  Vec<N> q = Vec<N>::Zero();   // rad, latest *valid* encoder estimate per joint
+  Vec<N> dq = Vec<N>::Zero();  // rad/s
+  // Ticks since that joint's last valid estimate (0 = arrived this tick).
+  std::array<uint32_t, N> encoder_age_ticks{};
+  // Ticks since that joint's last heartbeat.
+  std::array<uint32_t, N> heartbeat_age_ticks{};
+  // From the last heartbeat of each drive.
+  std::array<uint32_t, N> axis_error{};
+  std::array<uint8_t, N> axis_state{};      // ODrive AxisState value
+  // A non-finite estimate arrived this tick and was rejected (q/dq keep the
+  // previous valid value and encoder_age keeps counting).
+  std::array<bool, N> rejected_nonfinite{};
+};
+
+// Operator requests that reached the loop since the previous tick (the LCM
+// thread posts them through a lock-free mailbox). All default to "nothing".
+struct OperatorRequest {
+  bool estop = false;
+  bool start = false;            // start tracking the selected trajectory at t = 0
+  bool stop = false;             // hold the current pose
+  bool clear_faults = false;
+  int32_t select_trajectory = -1;  // index into ControllerWorkspace::trajectories, -1 = keep
+  int8_t set_controller = -1;      // ControllerKind value, -1 = keep
+};
+
+template <int N>
+struct ControlOutput {
+  Vec<N> tau = Vec<N>::Zero();        // N m, joint side: finite, saturated, zero in fault
+  Vec<N> q_desired = Vec<N>::Zero();  // rad
+  Vec<N> dq_desired = Vec<N>::Zero(); // rad/s
+  Vec<N> sliding = Vec<N>::Zero();    // S, rad/s
+  double t_s = 0.0;                   // trajectory time of this tick (s)
+  uint32_t faults = 0;                // latched fault bits after this tick
+  LoopMode mode = LoopMode::kIdle;
+  ControllerKind controller = ControllerKind::kNone;
+  std::array<bool, N> saturated{};    // tau was clipped on that joint
+  bool send_estop = false;            // send CAN Estop to every drive this tick
+};
+
+// Maximum number of trajectories the workspace can hold (pointers only).
+inline constexpr int kMaxTrajectories = 64;
+
+template <int N>
+struct ControllerWorkspace {
+  // Trajectories the operator can select, owned elsewhere (set-up); slots
+  // beyond num_trajectories are null.
+  std::array<const Trajectory<N>*, kMaxTrajectories> trajectories{};
+  int num_trajectories = 0;
+  int selected_trajectory = 0;
+
+  LoopMode mode = LoopMode::kIdle;
+  ControllerKind controller = ControllerKind::kAsmc;
+  uint32_t faults = 0;
+  bool estop_sent = false;       // CAN Estop goes out once per latch
+  int64_t rejected_starts = 0;   // CMD_START refused: arm too far from the trajectory's start
+  int64_t track_ticks = 0;       // ticks since CMD_START
+  Vec<N> hold_q = Vec<N>::Zero();  // pose held in MODE_HOLD
+  AsmcState<N> asmc;
+  AsmcOutput<N> asmc_out;        // scratch, kept here so the step allocates nothing
+};
+
+// Prepares a workspace: trajectories, initial mode kHold at the arm's
+// current pose `q_now` (so the arm is actively held until CMD_START).
+// Set-up only; throws std::invalid_argument on bad input (too many
+// trajectories, null pointers).
+template <int N>
+void init_workspace(ControllerWorkspace<N>& ws, const Trajectory<N>* const* trajectories,
+                    int count, const Vec<N>& q_now);
+
+// The tick. See the rules at the top of this file. Order inside:
+//   1. latch faults from feedback (stale encoder, lost heartbeat, drive error,
+//      drive not armed while holding/tracking, non-finite) and the request (estop);
+//   2. apply operator requests (clear faults, select, start, stop, controller);
+//   3. reference: trajectory sample at t = track_ticks * dt (MODE_TRACK), the
+//      held pose (MODE_HOLD), none otherwise;
+//   4. controller (ASMC) -> tau; non-finite tau latches kNonfiniteOutput;
+//      tracking error beyond the limit latches kTrackingLimit;
+//   5. output guard: any fault -> zero torque and MODE_FAULT; otherwise clip
+//      to +-tau_max; send_estop the first tick kEstop is latched.
+template <int N, class Model>
+void control_step(const ControllerParams<N, Model>& params, ControllerWorkspace<N>& ws,
+                  const JointFeedback<N>& feedback, const OperatorRequest& request,
+                  ControlOutput<N>& out) noexcept;
+
+}  // namespace armloop

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Idempotent set-up for a fresh Debian 12 machine (run as root, or with the
+# packages already present). Three layers, each skipped when already done:
+#   1. apt packages (only the missing ones are installed)
+#   2. the project venv in .venv with the pinned Python dependencies
+#      (re-synced only when trainer/requirements.lock or pyproject changes)
+#   3. the CMake build tree (configure once; ninja makes rebuilds incremental)
+# Everything the user runs goes through ./armloop, which calls this first.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${ARMLOOP_VENV:-$ROOT/.venv}"
+BUILD_PRESET="${ARMLOOP_PRESET:-release}"
+QUIET="${ARMLOOP_QUIET:-0}"
+
+say() { [ "$QUIET" = 1 ] || echo "[armloop setup] $*" >&2; }
+
+APT_PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libode-dev libgtest-dev
+  python3 python3-venv python3-dev libglib2.0-0
+  openjdk-17-jdk-headless
+  iproute2 util-linux can-utils
+)
+
+ensure_apt() {
+  local missing=()
+  for pkg in "${APT_PACKAGES[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$pkg")
+    fi
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" != 0 ]; then
+    echo "[armloop setup] missing Debian packages: ${missing[*]}" >&2
+    echo "[armloop setup] run as root, or: sudo apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+  say "installing Debian packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+venv_stamp_value() {
+  cat "$ROOT/trainer/requirements.lock" "$ROOT/trainer/pyproject.toml" | sha256sum | cut -d' ' -f1
+}
+
+ensure_venv() {
+  local stamp="$VENV/.armloop-stamp" want
+  want="$(venv_stamp_value)"
+  if [ -x "$VENV/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+    return 0
+  fi
+  say "creating the project venv in $VENV"
+  [ -x "$VENV/bin/python" ] || /usr/bin/python3 -m venv "$VENV"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/trainer/requirements.lock"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT/trainer"
+  echo "$want" >"$stamp"
+}
+
+ensure_build() {
+  local build_dir="$ROOT/build/$BUILD_PRESET"
+  if [ ! -f "$build_dir/build.ninja" ]; then
+    say "configuring CMake preset '$BUILD_PRESET'"
+    (cd "$ROOT" && cmake --preset "$BUILD_PRESET" -DARMLOOP_PYTHON="$VENV/bin/python" >/dev/null)
+  fi
+  say "building ($BUILD_PRESET)"
+  if ! (cd "$ROOT" && cmake --build --preset "$BUILD_PRESET" -- -j"$(nproc)" >"$build_dir/last-build.log" 2>&1); then
+    cat "$build_dir/last-build.log" >&2
+    echo "[armloop setup] build failed (log: $build_dir/last-build.log)" >&2
+    exit 1
+  fi
+}
+
+case "${1:-all}" in
+  apt) ensure_apt ;;
+  venv) ensure_apt; ensure_venv ;;
+  build) ensure_build ;;
+  all) ensure_apt; ensure_venv; ensure_build ;;
+  *) echo "usage: bootstrap.sh [apt|venv|build|all]" >&2; exit 2 ;;
+esac

@@ -1,0 +1,1 @@
+"""armloop host side: the armloop command, orchestration, metrics and tools."""

@@ -1,0 +1,3 @@
+from armloop.cli import main
+
+main()
