@@ -3,6 +3,8 @@
 #   io/    CAN bus backends (SocketCAN, UDP multicast in python-can's format)
 #   core/  control core: models, ASMC, trajectories, safety (no OS, no I/O)
 #   app/   the fixed-rate loop, telemetry and LCM bridge, main()
+#   util/  set-up helpers shared by the binaries (flag parsing)
+add_subdirectory(util)
 add_subdirectory(io)
 add_subdirectory(can)
 add_subdirectory(core)

@@ -11,7 +11,7 @@ lcm_wrap_types(
   ${ARMLOOP_LCM_TYPES})
 
 lcm_add_library(lcm_types CPP ${armloop_lcm_cpp_headers})
-target_include_directories(lcm_types INTERFACE
+target_include_directories(lcm_types SYSTEM INTERFACE
   $<BUILD_INTERFACE:${ARMLOOP_LCM_GEN_DIR}>
   $<INSTALL_INTERFACE:include>)
 armloop_export(lcm_types)

@@ -137,7 +137,9 @@ struct SimSync {
   uint32_t step = 0;
 };
 
-// ---- encoding (node_id must be <= kMaxNodeId; frames are 11-bit data frames)
+// ---- encoding (frames are 11-bit data frames). node_id must be <= kMaxNodeId:
+// a larger one gives an id beyond 11 bits, which every CanBus refuses to send
+// (SendStatus::kInvalid), so a bad node id never aliases onto another node.
 CanFrame encode(uint8_t node_id, const Heartbeat& msg) noexcept;
 CanFrame encode_estop(uint8_t node_id) noexcept;
 CanFrame encode(uint8_t node_id, const ErrorStatus& msg) noexcept;
@@ -149,7 +151,9 @@ CanFrame encode(uint8_t node_id, const ClearErrors& msg) noexcept;
 CanFrame encode(uint8_t node_id, const Torques& msg) noexcept;
 CanFrame encode(const SimSync& msg) noexcept;
 // RTR request for a cyclic/queried message (Heartbeat, Get_Error,
-// Get_Encoder_Estimates, Get_Torques).
+// Get_Encoder_Estimates, Get_Torques). Its DLC is the DBC length of the
+// requested message, as ODrive's own tools send it. Other commands give an
+// RTR frame that decode() reports as kUnknownCommand.
 CanFrame encode_request(uint8_t node_id, Cmd cmd) noexcept;
 
 // ---- decoding
@@ -199,9 +203,21 @@ struct Message {
 // as CAN Simple (node_of(id), cmd_of(id)). On any status other than kOk,
 // `out.kind` is kNone. Non-finite floats decode as they are (kOk): whether a
 // NaN position is acceptable is the receiver's decision, not the codec's.
+// `out.node_id` is set for every 11-bit frame, also when the status is not
+// kOk (so a receiver can say which node sent a bad frame); Sim_Sync has no
+// node and gets 0.
+//
+// Every node sees every node's traffic, so kinds are direction-neutral: a
+// drive decodes the host's Set_Input_Torque and the host decodes it too;
+// receivers ignore the kinds they do not consume.
 DecodeStatus decode(const CanFrame& frame, Message& out) noexcept;
 
+// Short, single-word names: "ok", "wrong_length", ...
 const char* to_string(DecodeStatus status) noexcept;
+// The DBC message name, e.g. "Get_Encoder_Estimates"; "unknown" otherwise.
 const char* to_string(Cmd cmd) noexcept;
+// The DBC message name of the decoded kind ("Sim_Sync", "Get_Error", ...),
+// "request" for kRequest and "none" for kNone.
+const char* to_string(MessageKind kind) noexcept;
 
 }  // namespace armloop::can

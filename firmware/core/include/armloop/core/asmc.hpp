@@ -61,10 +61,12 @@ struct Reference {
 
 template <int N>
 struct SlidingTerms {
-  Vec<N> e, de;        // rad, rad/s
-  Vec<N> S;            // rad/s
-  Vec<N> dq_r, ddq_r;  // rad/s, rad/s^2
-  Vec<N> tau_pi;       // N m, -K S - Gamma int(S)
+  Vec<N> e = Vec<N>::Zero();       // rad
+  Vec<N> de = Vec<N>::Zero();      // rad/s
+  Vec<N> S = Vec<N>::Zero();       // rad/s
+  Vec<N> dq_r = Vec<N>::Zero();    // rad/s
+  Vec<N> ddq_r = Vec<N>::Zero();   // rad/s^2
+  Vec<N> tau_pi = Vec<N>::Zero();  // N m, -K S - Gamma int(S)
 };
 
 // Advances the integrals by one period dt and evaluates the sliding terms.
@@ -103,8 +105,8 @@ inline Vec<N> model_torque(const Model& model, const Vec<N>& q, const Vec<N>& dq
 template <int N>
 struct AsmcOutput {
   SlidingTerms<N> sliding;
-  Vec<N> tau_model;  // N m
-  Vec<N> tau;        // N m, before saturation
+  Vec<N> tau_model = Vec<N>::Zero();  // N m
+  Vec<N> tau = Vec<N>::Zero();        // N m, before saturation
 };
 
 // Model-based ASMC, eq. (10).

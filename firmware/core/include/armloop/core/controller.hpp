@@ -12,6 +12,10 @@
 //   - problems latch fault bits (armloop/core/faults.hpp); any latched bit
 //     forces zero torque and MODE_FAULT until the operator clears faults;
 //   - every torque leaving the call is finite and within +-tau_max.
+//
+// Definitions live in armloop/core/impl/{control_step,init_workspace}.hpp;
+// libcore instantiates N = 2 with TwoLinkModel, other N or models include
+// those headers. twolink_defaults.hpp builds the paper's ControllerParams.
 #pragma once
 
 #include <array>
@@ -103,6 +107,10 @@ struct ControllerWorkspace {
   uint32_t faults = 0;
   bool estop_sent = false;       // CAN Estop goes out once per latch
   int64_t rejected_starts = 0;   // CMD_START refused: arm too far from the trajectory's start
+  // Trajectory selection (bad index, or while tracking) or controller value refused.
+  int64_t rejected_requests = 0;
+  // Per joint, consecutive ticks with rejected_nonfinite set.
+  std::array<uint32_t, N> nonfinite_ticks{};
   int64_t track_ticks = 0;       // ticks since CMD_START
   Vec<N> hold_q = Vec<N>::Zero();  // pose held in MODE_HOLD
   AsmcState<N> asmc;
@@ -120,9 +128,19 @@ void init_workspace(ControllerWorkspace<N>& ws, const Trajectory<N>* const* traj
 // The tick. See the rules at the top of this file. Order inside:
 //   1. latch faults from feedback (stale encoder, lost heartbeat, drive error,
 //      drive not armed while holding/tracking, non-finite) and the request (estop);
-//   2. apply operator requests (clear faults, select, start, stop, controller);
-//   3. reference: trajectory sample at t = track_ticks * dt (MODE_TRACK), the
-//      held pose (MODE_HOLD), none otherwise;
+//   2. apply operator requests, in this order:
+//      clear faults  - a bit whose cause is still present stays latched, and
+//                      kDriveNotArmed stays unless every drive is armed;
+//                      when none is left: MODE_HOLD at the current pose;
+//      select        - refused (rejected_requests) while tracking or out of range;
+//      start         - from HOLD or TRACK only, within start_pose_tolerance_rad
+//                      of the trajectory's t = 0 pose, else rejected_starts;
+//      stop          - MODE_TRACK -> MODE_HOLD at the current pose;
+//      controller    - kNone gives zero torque; bad values are rejected_requests;
+//      every mode or controller change resets the ASMC integrators;
+//   3. reference: trajectory sample at t = track_ticks * dt (MODE_TRACK; past
+//      duration() it switches to MODE_HOLD at the final pose), the held pose
+//      at rest (MODE_HOLD), none otherwise;
 //   4. controller (ASMC) -> tau; non-finite tau latches kNonfiniteOutput;
 //      tracking error beyond the limit latches kTrackingLimit;
 //   5. output guard: any fault -> zero torque and MODE_FAULT; otherwise clip

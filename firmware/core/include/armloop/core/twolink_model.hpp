@@ -32,7 +32,7 @@ struct TwoLinkParams {
   double m1 = 1.0;          // kg, link 1
   double l1 = 1.0;          // m, joint 1 to joint 2
   double me = 2.0;          // kg, link 2 with its load
-  double delta_e = 30.0 * M_PI / 180.0;  // rad, angle of the e-body COM below the link-2 axis
+  double delta_e = 30.0 * kPi / 180.0;  // rad, angle of the e-body COM below the link-2 axis
   double I1 = 0.12;         // kg m^2, link 1 about its COM
   double lc1 = 0.5;         // m, joint 1 to link-1 COM
   double Ie = 0.25;         // kg m^2, body e about its COM

@@ -15,6 +15,9 @@ using Mat = Eigen::Matrix<double, N, N>;
 using Vec2 = Vec<2>;
 using Mat2 = Mat<2>;
 
+// M_PI is POSIX, not C++17: newlib in strict mode (the Cortex-M build) lacks it.
+inline constexpr double kPi = 3.14159265358979323846;
+
 // True when every coefficient is finite (no NaN, no Inf). libfranka's
 // checkFinite: applied to every output before it can leave the core.
 template <typename Derived>

@@ -34,13 +34,24 @@ struct CanFrame {
   std::array<uint8_t, 8> data{};
 };
 
-// Accept a frame when (frame.id & mask) == (id & mask); an empty filter list
-// accepts everything. Extended and error frames follow the same rule as in
-// SocketCAN (CAN_EFF_FLAG / CAN_ERR_FLAG are part of the id when matching).
+// Accept a frame when (frame_id & mask) == (id & mask), where frame_id is
+// the frame's id with kCanEffFlag set for extended and kCanRtrFlag for remote
+// frames, exactly as SocketCAN's CAN_RAW_FILTER matches; an empty filter list
+// accepts everything. As on SocketCAN with every error class enabled
+// (CAN_RAW_ERR_FILTER), error frames bypass the filters and always arrive.
+// So {make_id(n, cmd), kCanSffMask | kCanEffFlag | kCanRtrFlag} accepts only
+// 11-bit data frames with that id.
 struct CanFilter {
   uint32_t id = 0;
   uint32_t mask = 0;
 };
+
+// Id flag and mask bits for CanFilter, equal to <linux/can.h>'s CAN_EFF_FLAG,
+// CAN_RTR_FLAG, CAN_SFF_MASK and CAN_EFF_MASK.
+inline constexpr uint32_t kCanEffFlag = 0x80000000u;
+inline constexpr uint32_t kCanRtrFlag = 0x40000000u;
+inline constexpr uint32_t kCanSffMask = 0x000007FFu;
+inline constexpr uint32_t kCanEffMask = 0x1FFFFFFFu;
 
 // Monotonic counters of one bus endpoint. Read them from the thread that
 // owns the bus (the loop), or copy them out once it has stopped.
@@ -48,16 +59,18 @@ struct BusCounters {
   uint64_t tx_frames = 0;        // frames handed to the kernel
   uint64_t tx_data_bytes = 0;    // sum of DLCs sent (for bus-load estimates)
   uint64_t tx_failed = 0;        // send() calls that returned a failure
-  uint64_t rx_frames = 0;        // well-formed frames returned by receive()
-  uint64_t rx_filtered = 0;      // well-formed frames dropped by the filters
+  uint64_t rx_frames = 0;        // well-formed frames returned by receive() (error frames included)
+  uint64_t rx_filtered = 0;      // well-formed frames dropped by user-space filters (UDP only;
+                                 // SocketCAN filters in the kernel, which does not count)
   uint64_t rx_malformed = 0;     // datagrams/frames that could not be decoded
-  uint64_t rx_error_frames = 0;  // error frames returned by receive()
+  uint64_t rx_error_frames = 0;  // error frames returned by receive() (also in rx_frames)
 };
 
 enum class SendStatus : uint8_t {
   kOk = 0,
   kWouldBlock,   // kernel buffer full; frame not sent
-  kInvalid,      // dlc > 8 or id out of range; frame not sent
+  kInvalid,      // dlc > 8, id out of range, RTR and error at once, or an error
+                 // frame on SocketCAN (only controllers report those); frame not sent
   kIoError,      // other socket error; frame not sent
 };
 

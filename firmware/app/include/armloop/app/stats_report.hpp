@@ -1,0 +1,32 @@
+// What the firmware reports when a run ends: a JSON file for tools
+// (armloop run reads it) and one summary line for people.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "armloop/app/control_loop.hpp"
+#include "armloop/app/drive_bank.hpp"
+#include "armloop/app/firmware_options.hpp"
+#include "armloop/app/publisher.hpp"
+#include "armloop/core/controller.hpp"
+#include "armloop/io/can_bus.hpp"
+
+namespace armloop::app {
+
+struct StatsReport {
+  const FirmwareOptions& options;
+  const LoopStats& loop;
+  const ControllerWorkspace<kJoints>& workspace;
+  const DriveCounters& drives;
+  const io::BusCounters& bus;
+  const PublisherCounters& publisher;
+  uint64_t telemetry_dropped;
+};
+
+// Throws std::runtime_error if the file can't be written.
+void write_stats_json(const std::string& path, const StatsReport& report);
+void print_summary(std::FILE* out, const StatsReport& report);
+
+}  // namespace armloop::app

@@ -1,0 +1,109 @@
+#include "armloop/app/firmware_options.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "armloop/core/twolink_defaults.hpp"
+#include "armloop/util/flags.hpp"
+
+namespace armloop::app {
+
+const char* FirmwareOptions::usage() {
+  return R"(armloop_firmware: fixed-rate ASMC control of the two-link arm over CAN.
+
+  --bus SPEC              udp | udp://GROUP:PORT | socketcan://IFACE   (udp)
+  --clock MODE            lockstep (ticks on the simulator's Sim_Sync) | realtime   (lockstep)
+  --rate HZ               loop rate   (1000)
+  --duration S            run length; the drives are set IDLE at the end   (10)
+  --nodes A,B             CAN node ids of the joint drives   (0,1)
+  --gear A,B              motor turns per joint turn   (1,1)
+  --direction A,B         +1/-1 per joint   (1,1)
+  --zero-offset A,B       motor turns at joint angle 0   (0,0)
+  --controller NAME       asmc   (asmc)
+  --trajectory SPEC       sines:SEED or FILE.csv; repeatable, first is selected   (sines:1)
+  --tau-max A,B           joint torque saturation, N m   (350,150)
+  --encoder-stale-ticks N latch ENCODER_STALE beyond N ticks without a valid estimate   (3)
+  --heartbeat-timeout S   latch HEARTBEAT_LOST after S without a heartbeat   (0.25)
+  --tracking-limit RAD    latch TRACKING_LIMIT beyond this |q - q_desired|   (0.35)
+  --no-autostart          hold the start pose until an operator sends CMD_START
+  --arm-timeout S         time allowed for the drives to arm   (5)
+  --lcm-url URL           (udpm://239.255.76.67:7667?ttl=0)
+  --status-decimation N   publish ARMLOOP_STATUS every N ticks, 0 = never   (10)
+  --trace-csv PATH        every tick to a CSV file
+  --stats-json PATH       counters and timing at exit
+  --telemetry-capacity N  telemetry queue length (default: the whole run, capped at 2^20)
+  --sched-fifo PRIO       run the loop SCHED_FIFO at PRIO (needs CAP_SYS_NICE)
+  --mlockall              lock all memory (needs CAP_IPC_LOCK)
+  --cpu N                 pin the loop thread to CPU N
+  --lockstep-timeout S    give up when no Sim_Sync arrives for S   (2)
+)";
+}
+
+FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
+  util::Flags flags(argc, argv);
+  FirmwareOptions o;
+  o.bus = io::parse_bus_spec(flags.text("bus", "udp"));
+
+  const std::string clock = flags.text("clock", "lockstep");
+  if (clock == "lockstep") {
+    o.loop.clock = ClockMode::kLockstep;
+  } else if (clock == "realtime") {
+    o.loop.clock = ClockMode::kRealtime;
+  } else {
+    throw std::invalid_argument("--clock: expected lockstep or realtime, got '" + clock + "'");
+  }
+  o.loop.rate_hz = flags.number("rate", 1000.0);
+  if (!(o.loop.rate_hz >= 10.0 && o.loop.rate_hz <= 20000.0)) {
+    throw std::invalid_argument("--rate: expected 10..20000 Hz");
+  }
+  o.duration_s = flags.number("duration", 10.0);
+  if (!(o.duration_s > 0.0)) throw std::invalid_argument("--duration: must be > 0");
+  o.loop.ticks = static_cast<int64_t>(std::llround(o.duration_s * o.loop.rate_hz));
+  o.loop.lockstep_timeout_s = flags.number("lockstep-timeout", 2.0);
+
+  const auto nodes = flags.numbers<kJoints>("nodes", {0, 1});
+  const auto gear = flags.numbers<kJoints>("gear", {1, 1});
+  const auto direction = flags.numbers<kJoints>("direction", {1, 1});
+  const auto zero = flags.numbers<kJoints>("zero-offset", {0, 0});
+  for (int j = 0; j < kJoints; ++j) {
+    if (nodes[j] < 0 || nodes[j] > 63 || nodes[j] != std::floor(nodes[j])) {
+      throw std::invalid_argument("--nodes: node ids are integers 0..63");
+    }
+    o.drives[j].node_id = static_cast<uint8_t>(nodes[j]);
+    o.drives[j].mapping = can::DriveMapping{gear[j], static_cast<int>(direction[j]), zero[j]};
+    o.drives[j].mapping.validate();
+  }
+
+  o.controller = flags.text("controller", "asmc");
+  if (o.controller != "asmc") {
+    throw std::invalid_argument("--controller: only 'asmc' exists so far, got '" + o.controller + "'");
+  }
+  const auto trajectories = flags.all("trajectory");
+  if (!trajectories.empty()) o.trajectories = trajectories;
+  const Vec2 default_tau_max = twolink_default_tau_max();
+  o.tau_max = flags.numbers<kJoints>("tau-max", {default_tau_max(0), default_tau_max(1)});
+  for (double t : o.tau_max) {
+    if (!(t > 0.0)) throw std::invalid_argument("--tau-max: limits must be > 0");
+  }
+  o.encoder_stale_ticks = static_cast<int>(flags.integer("encoder-stale-ticks", 3));
+  if (o.encoder_stale_ticks < 1) throw std::invalid_argument("--encoder-stale-ticks: must be >= 1");
+  o.heartbeat_timeout_s = flags.number("heartbeat-timeout", 0.25);
+  o.tracking_limit_rad = flags.number("tracking-limit", 0.35);
+  o.autostart = !flags.flag("no-autostart");
+  o.arm_timeout_s = flags.number("arm-timeout", 5.0);
+
+  o.publisher.lcm_url = flags.text("lcm-url", o.publisher.lcm_url);
+  o.publisher.status_decimation = static_cast<int>(flags.integer("status-decimation", 10));
+  o.publisher.trace_csv = flags.text("trace-csv", "");
+  o.publisher.rate_hz = o.loop.rate_hz;
+  o.stats_json = flags.text("stats-json", "");
+  o.telemetry_capacity = static_cast<size_t>(flags.integer("telemetry-capacity", 0));
+
+  o.sched_fifo_priority = static_cast<int>(flags.integer("sched-fifo", 0));
+  o.mlockall = flags.flag("mlockall");
+  o.cpu = static_cast<int>(flags.integer("cpu", -1));
+  flags.reject_unknown();
+  return o;
+}
+
+}  // namespace armloop::app

@@ -1,0 +1,70 @@
+#include "armloop/app/stats_report.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace armloop::app {
+
+namespace {
+
+unsigned long long u(uint64_t v) { return static_cast<unsigned long long>(v); }
+long long i(int64_t v) { return static_cast<long long>(v); }
+
+}  // namespace
+
+void write_stats_json(const std::string& path, const StatsReport& r) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) {
+    throw std::runtime_error("stats: cannot write '" + path + "': " + std::strerror(errno));
+  }
+  const bool lockstep = r.options.loop.clock == ClockMode::kLockstep;
+  const double sim_s = static_cast<double>(r.loop.ticks) / r.options.loop.rate_hz;
+  std::fprintf(f, "{\n");
+  std::fprintf(f, "  \"clock\": \"%s\",\n", lockstep ? "lockstep" : "realtime");
+  std::fprintf(f, "  \"rate_hz\": %.6g,\n", r.options.loop.rate_hz);
+  std::fprintf(f, "  \"bus\": \"%s\",\n", r.options.bus.kind == io::BusKind::kUdp ? "udp" : "socketcan");
+  std::fprintf(f, "  \"ticks\": %lld,\n", i(r.loop.ticks));
+  std::fprintf(f, "  \"wall_s\": %.6f,\n", r.loop.wall_s);
+  std::fprintf(f, "  \"realtime_factor\": %.6g,\n", r.loop.wall_s > 0 ? sim_s / r.loop.wall_s : 0.0);
+  std::fprintf(f, "  \"deadline_misses\": %lld,\n", i(r.loop.deadline_misses));
+  std::fprintf(f, "  \"lockstep_timeouts\": %lld,\n", i(r.loop.lockstep_timeouts));
+  std::fprintf(f, "  \"ended_by_signal\": %s,\n", r.loop.ended_by_signal ? "true" : "false");
+  std::fprintf(f, "  \"max_compute_ns\": %lld,\n", i(r.loop.max_compute_ns));
+  std::fprintf(f, "  \"output_guard_trips\": %llu,\n", u(r.loop.output_guard_trips));
+  std::fprintf(f, "  \"faults\": %u,\n", r.workspace.faults);
+  std::fprintf(f, "  \"final_mode\": %d,\n", static_cast<int>(r.workspace.mode));
+  std::fprintf(f, "  \"rejected_starts\": %lld,\n", i(r.workspace.rejected_starts));
+  std::fprintf(f, "  \"telemetry_dropped\": %llu,\n", u(r.telemetry_dropped));
+  std::fprintf(f, "  \"drives\": {\"encoder_frames\": %llu, \"heartbeats\": %llu, "
+                  "\"rejected_nonfinite\": %llu, \"bad_frames\": %llu, \"ignored_frames\": %llu, "
+                  "\"error_frames\": %llu, \"sync_frames\": %llu, \"tx_failed\": %llu},\n",
+               u(r.drives.encoder_frames), u(r.drives.heartbeats), u(r.drives.rejected_nonfinite),
+               u(r.drives.bad_frames), u(r.drives.ignored_frames), u(r.drives.error_frames),
+               u(r.drives.sync_frames), u(r.drives.tx_failed));
+  std::fprintf(f, "  \"bus_counters\": {\"tx_frames\": %llu, \"tx_data_bytes\": %llu, "
+                  "\"tx_failed\": %llu, \"rx_frames\": %llu, \"rx_filtered\": %llu, "
+                  "\"rx_malformed\": %llu, \"rx_error_frames\": %llu},\n",
+               u(r.bus.tx_frames), u(r.bus.tx_data_bytes), u(r.bus.tx_failed), u(r.bus.rx_frames),
+               u(r.bus.rx_filtered), u(r.bus.rx_malformed), u(r.bus.rx_error_frames));
+  std::fprintf(f, "  \"lcm\": {\"status_published\": %llu, \"commands\": %llu, \"estops\": %llu, "
+                  "\"bad_messages\": %llu, \"trace_records\": %llu}\n",
+               u(r.publisher.status_published.load()), u(r.publisher.commands.load()),
+               u(r.publisher.estops.load()), u(r.publisher.bad_messages.load()),
+               u(r.publisher.records_written.load()));
+  std::fprintf(f, "}\n");
+  std::fclose(f);
+}
+
+void print_summary(std::FILE* out, const StatsReport& r) {
+  const double sim_s = static_cast<double>(r.loop.ticks) / r.options.loop.rate_hz;
+  std::fprintf(out,
+               "[firmware] %lld ticks (%.2f s) in %.2f s wall (x%.1f), %lld deadline misses, "
+               "max tick %.1f us, faults 0x%X, bad frames %llu, telemetry dropped %llu\n",
+               i(r.loop.ticks), sim_s, r.loop.wall_s, r.loop.wall_s > 0 ? sim_s / r.loop.wall_s : 0.0,
+               i(r.loop.deadline_misses), static_cast<double>(r.loop.max_compute_ns) * 1e-3,
+               r.workspace.faults, u(r.bus.rx_malformed + r.drives.bad_frames),
+               u(r.telemetry_dropped));
+}
+
+}  // namespace armloop::app

@@ -1,0 +1,72 @@
+"""Figures in the style of Patel et al. Figure 7: (a) desired vs actual joint
+positions, (b) tracking error, with and without the step disturbance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display needed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from armloop.metrics import load_csv, tracking_errors_deg  # noqa: E402
+
+
+def tracking_error_figure(out_dir: Path, cfg, name: str = "tracking_error.png") -> Path:
+    trace = load_csv(out_dir / "trace.csv")
+    t = trace["t"]
+    err = tracking_errors_deg(trace)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for j in range(2):
+        ax = axes[0, j]
+        ax.plot(t, np.degrees(trace[f"qd{j + 1}"]), "k--", lw=1.2, label="desired")
+        ax.plot(t, np.degrees(trace[f"q{j + 1}"]), "C0", lw=1.0, label="actual")
+        ax.set_ylabel(f"q{j + 1} (deg)")
+        ax.set_title(f"(a) joint {j + 1} position")
+        ax.legend(loc="upper right", fontsize=8)
+        ax = axes[1, j]
+        ax.plot(t, err[:, j], "C3", lw=0.8)
+        ax.set_ylabel(f"e{j + 1} (deg)")
+        ax.set_xlabel("t (s)")
+        ax.set_title(f"(b) joint {j + 1} tracking error")
+        if cfg.disturbance_time_s is not None:
+            for row in range(2):
+                axes[row, j].axvline(cfg.disturbance_time_s, color="0.5", ls=":", lw=1)
+    dist = "" if cfg.disturbance_time_s is None else f", d(t) from t = {cfg.disturbance_time_s:g} s"
+    fig.suptitle(f"{cfg.controller.upper()} on {cfg.trajectory} at {cfg.rate_hz:g} Hz{dist}")
+    fig.tight_layout()
+    path = out_dir / name
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def figure7(runs: list[tuple[str, Path, float | None]], path: Path) -> Path:
+    """Overlay of several runs of one trajectory: (label, run dir, t_dist)."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for i, (label, run_dir, t_dist) in enumerate(runs):
+        trace = load_csv(run_dir / "trace.csv")
+        t = trace["t"]
+        err = tracking_errors_deg(trace)
+        for j in range(2):
+            if i == 0:
+                axes[0, j].plot(t, np.degrees(trace[f"qd{j + 1}"]), "k--", lw=1.2, label="desired")
+            axes[0, j].plot(t, np.degrees(trace[f"q{j + 1}"]), f"C{i}", lw=1.0, label=label)
+            axes[1, j].plot(t, err[:, j], f"C{i}", lw=0.8, label=label)
+            if t_dist is not None:
+                axes[1, j].axvline(t_dist, color="0.5", ls=":", lw=1)
+    for j in range(2):
+        axes[0, j].set_title(f"(a) joint {j + 1}: desired vs actual")
+        axes[0, j].set_ylabel("q (deg)")
+        axes[1, j].set_title(f"(b) joint {j + 1}: tracking error")
+        axes[1, j].set_ylabel("e (deg)")
+        axes[1, j].set_xlabel("t (s)")
+        axes[0, j].legend(fontsize=8, loc="upper right")
+        axes[1, j].legend(fontsize=8, loc="upper right")
+    fig.suptitle("ASMC with and without disturbance (cf. Patel et al., Figure 7)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
