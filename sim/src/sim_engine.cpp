@@ -147,37 +147,41 @@ void SimEngine::run_lockstep(const std::atomic<bool>& stop) {
       }
     }
     if (should_end(stop)) return;
-    integrate(k);
+    integrate(k, 1, [](int) {});
   }
 }
 
 void SimEngine::run_realtime(const std::atomic<bool>& stop) {
   const int64_t encoder_every = options_.steps_per_encoder();
   const int64_t heartbeat_every = options_.steps_per_heartbeat();
-  const int64_t period_ns = static_cast<int64_t>(kNsPerS / options_.rate_hz);
+  const int substeps = arm_.substeps_for(options_.control_dt());
+  const int64_t substep_ns = static_cast<int64_t>(kNsPerS * options_.control_dt() / substeps);
   int64_t deadline_ns = monotonic_ns();
-  for (int64_t k = 0;; ++k) {
-    if (k >= options_.max_steps()) {
-      stats_.end_reason = EndReason::kDuration;
-      return;
-    }
-    const double t = arm_.time();
-    apply_due_injections(t);
-    send_measurements(k % encoder_every == 0, k % heartbeat_every == 0);
-    drain(t);
-    if (should_end(stop)) return;
-    integrate(k);
-
-    deadline_ns += period_ns;
+  // A real drive applies a new torque setpoint at its next current-loop
+  // cycle, not at the host's next period: so the bus is drained before every
+  // physics substep, and a command acts within one substep of arriving.
+  auto wait_and_drain = [&](int) {
+    deadline_ns += substep_ns;
     const int64_t now = monotonic_ns();
     if (now > deadline_ns) {
       ++stats_.deadline_misses;
       // More than a period behind: start a fresh schedule instead of
       // bursting steps to catch up (simulated time then lags wall time).
-      if (now - deadline_ns > period_ns) deadline_ns = now;
+      if (now - deadline_ns > substep_ns * substeps) deadline_ns = now;
     } else {
       sleep_until_ns(deadline_ns);
     }
+    drain(arm_.time());
+  };
+  for (int64_t k = 0;; ++k) {
+    if (k >= options_.max_steps()) {
+      stats_.end_reason = EndReason::kDuration;
+      return;
+    }
+    apply_due_injections(arm_.time());
+    send_measurements(k % encoder_every == 0, k % heartbeat_every == 0);
+    if (should_end(stop)) return;
+    integrate(k, substeps, wait_and_drain);
   }
 }
 
@@ -286,21 +290,31 @@ void SimEngine::apply_due_injections(double now_s) noexcept {
   }
 }
 
-void SimEngine::integrate(int64_t k) noexcept {
+template <typename BeforeSubstep>
+void SimEngine::integrate(int64_t k, int substeps, BeforeSubstep before_substep) noexcept {
   TruthSample row;
   row.step = k;
   row.t_s = arm_.time();
   row.q = arm_.state().q;
   row.dq = arm_.state().dq;
-  Vec2 tau;
-  for (int j = 0; j < kJoints; ++j) tau(j) = axes_[j].applied_joint_torque_nm();
-  // Always steps: control_dt is validated and the drives only hold finite torques.
-  arm_.step(tau, options_.control_dt());
+  StepTorques mean;
+  const double dt = options_.control_dt() / substeps;
+  for (int s = 0; s < substeps; ++s) {
+    before_substep(s);
+    Vec2 tau;
+    for (int j = 0; j < kJoints; ++j) tau(j) = axes_[j].applied_joint_torque_nm();
+    // Always steps: control_dt is validated and the drives only hold finite torques.
+    arm_.step(tau, dt);
+    const StepTorques& last = arm_.last_step_torques();
+    mean.applied += last.applied / substeps;
+    mean.friction += last.friction / substeps;
+    mean.disturbance += last.disturbance / substeps;
+    for (OdriveAxis& axis : axes_) axis.update(arm_.time(), outbox_);
+    flush(outbox_);
+  }
   ++stats_.steps;
-  for (OdriveAxis& axis : axes_) axis.update(arm_.time(), outbox_);
-  flush(outbox_);
 
-  row.torques = arm_.last_step_torques();
+  row.torques = mean;
   for (int j = 0; j < kJoints; ++j) {
     row.axis_state[j] = static_cast<uint8_t>(axes_[j].state());
     row.axis_error[j] = axes_[j].active_errors();

@@ -81,6 +81,7 @@ SimOptions SimOptions::parse(int argc, char** argv) {
   const std::string clock = flags.text("clock", "lockstep");
   if (clock == "lockstep") {
     o.clock = ClockMode::kLockstep;
+    o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
   } else if (clock == "realtime") {
     o.clock = ClockMode::kRealtime;
   } else {

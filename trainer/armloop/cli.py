@@ -36,21 +36,13 @@ def test(
     """Build, then run every test (ctest + pytest) inside a private network namespace."""
     netns.reexec_in_private_netns()
     build_mod.ensure_built("release")
+    from armloop import test_runner
+
     failed = []
-    if cpp:
-        rc = subprocess.run(
-            ["ctest", "--preset", "release", "-j", str(os.cpu_count() or 2)],
-            cwd=paths.REPO_ROOT,
-        ).returncode
-        if rc != 0:
-            failed.append("ctest")
-    if python:
-        rc = subprocess.run(
-            [sys.executable, "-m", "pytest", "-ra", str(paths.REPO_ROOT / "tests" / "python"), *(pytest_args or [])],
-            cwd=paths.REPO_ROOT,
-        ).returncode
-        if rc != 0:
-            failed.append("pytest")
+    if cpp and test_runner.run_ctest("release") != 0:
+        failed.append("ctest")
+    if python and test_runner.run_pytest(list(pytest_args or [])) != 0:
+        failed.append("pytest")
     if failed:
         typer.echo(f"[armloop] FAILED: {', '.join(failed)}", err=True)
         raise typer.Exit(1)

@@ -9,6 +9,7 @@ numbers and writes DIR/summary.json and DIR/figure7.png.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from rich.console import Console
@@ -30,13 +31,14 @@ def _fmt(v, digits=4) -> str:
     if v is None:
         return "-"
     if isinstance(v, (list, tuple)):
-        return " / ".join(_fmt(x, digits) for x in v)
+        return "/".join(_fmt(x, digits) for x in v)
     return f"{v:.{digits}f}"
 
 
 def run_demo(out_dir: Path, bus: str = "udp", clock: str = "lockstep",
              duration_s: float = 10.0, console: Console | None = None) -> dict:
-    console = console or Console()
+    # Logs and pipes get a fixed width; Rich would otherwise squeeze to 80.
+    console = console or (Console() if sys.stdout.isatty() else Console(width=110))
     results = []
     for trajectory in TEST_TRAJECTORIES:
         for t_dist in (None, DISTURBANCE_TIME_S):
@@ -49,13 +51,13 @@ def run_demo(out_dir: Path, bus: str = "udp", clock: str = "lockstep",
             results.append((trajectory, t_dist, res))
 
     table = Table(title="ASMC, 1 kHz, ODE two-link arm over CAN (cf. Patel et al. Table 2)")
-    for col in ("trajectory", "disturbance", "RMSE j1 (deg)", "RMSE j2 (deg)", "avg RMSE (deg)",
-                "peak after d (deg)", "recovery (s)", "x real time"):
+    for col in ("trajectory", "d(t)", "RMSE q1 (deg)", "RMSE q2 (deg)", "avg RMSE (deg)",
+                "peak |e| after d, q1/q2 (deg)", "recovery q1/q2 (s)", "x real time"):
         table.add_column(col, justify="right")
     summary = {"runs": [], "averages": {}}
     for trajectory, t_dist, res in results:
         m = res.metrics
-        table.add_row(trajectory, "no" if t_dist is None else f"t = {t_dist:g} s",
+        table.add_row(trajectory, "none" if t_dist is None else f"t = {t_dist:g} s",
                       _fmt(m["rmse_deg"][0]), _fmt(m["rmse_deg"][1]), _fmt(m["avg_rmse_deg"]),
                       _fmt(m["peak_error_after_disturbance_deg"], 3),
                       _fmt(m["recovery_time_s"], 3), _fmt(m["realtime_factor"], 1))
@@ -70,7 +72,7 @@ def run_demo(out_dir: Path, bus: str = "udp", clock: str = "lockstep",
         j1 = sum(m["rmse_deg"][0] for m in rows) / len(rows)
         j2 = sum(m["rmse_deg"][1] for m in rows) / len(rows)
         avg = (j1 + j2) / 2
-        label = "no" if t_dist is None else f"t = {t_dist:g} s"
+        label = "none" if t_dist is None else f"t = {t_dist:g} s"
         table.add_row("[bold]mean of 3[/]", label, _fmt(j1), _fmt(j2), f"[bold]{avg:.4f}[/]", "", "", "")
         table.add_row("[dim]paper[/]", label, *(f"[dim]{v:.4f}[/]" for v in paper), "", "", "")
         summary["averages"]["no_disturbance" if t_dist is None else "disturbance"] = {

@@ -47,6 +47,7 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   const std::string clock = flags.text("clock", "lockstep");
   if (clock == "lockstep") {
     o.loop.clock = ClockMode::kLockstep;
+    o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
   } else if (clock == "realtime") {
     o.loop.clock = ClockMode::kRealtime;
   } else {

@@ -39,7 +39,9 @@ bool socketcan_available(std::string* why_not) {
 }
 
 SocketCanBus::SocketCanBus(const BusConfig& config)
-    : name_("socketcan://" + config.interface), setup_context_("SocketCAN " + config.interface) {
+    : name_("socketcan://" + config.interface),
+      setup_context_("SocketCAN " + config.interface),
+      busy_poll_ns_(config.busy_poll_ns) {
   if (config.interface.empty() || config.interface.size() >= IFNAMSIZ) {
     throw std::runtime_error(setup_context_ + ": an interface name has 1 to " +
                              std::to_string(IFNAMSIZ - 1) + " characters");
@@ -129,7 +131,7 @@ ReceiveStatus SocketCanBus::receive(CanFrame& out) noexcept {
 }
 
 bool SocketCanBus::wait_readable(std::chrono::nanoseconds timeout) noexcept {
-  return wait_socket_readable(socket_.get(), timeout);
+  return wait_socket_readable(socket_.get(), timeout, busy_poll_ns_);
 }
 
 void SocketCanBus::set_filters(const std::vector<CanFilter>& filters) {

@@ -31,6 +31,7 @@ class SocketCanBus final : public CanBus {
   std::string setup_context_;  // "SocketCAN IFACE", for set-up errors
   UniqueFd socket_;
   BusCounters counters_;
+  int64_t busy_poll_ns_ = 0;
 };
 
 }  // namespace armloop::io

@@ -34,7 +34,8 @@ double wall_clock_s() noexcept {
 }  // namespace
 
 UdpCanBus::UdpCanBus(const BusConfig& config)
-    : name_("udp://" + config.group + ":" + std::to_string(config.port)) {
+    : name_("udp://" + config.group + ":" + std::to_string(config.port)),
+      busy_poll_ns_(config.busy_poll_ns) {
   const std::string bus = "UDP CAN bus " + config.group + ":" + std::to_string(config.port);
 
   in_addr group{};
@@ -149,7 +150,7 @@ ReceiveStatus UdpCanBus::receive(CanFrame& out) noexcept {
 }
 
 bool UdpCanBus::wait_readable(std::chrono::nanoseconds timeout) noexcept {
-  return wait_socket_readable(rx_.get(), timeout);
+  return wait_socket_readable(rx_.get(), timeout, busy_poll_ns_);
 }
 
 void UdpCanBus::set_filters(const std::vector<CanFilter>& filters) { filters_ = filters; }

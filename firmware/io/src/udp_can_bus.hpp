@@ -43,6 +43,7 @@ class UdpCanBus final : public CanBus {
   sockaddr_in tx_address_{};  // where our own datagrams come from
   std::vector<CanFilter> filters_;
   BusCounters counters_;
+  int64_t busy_poll_ns_ = 0;
   std::array<uint8_t, kReceiveBufferBytes> rx_buffer_{};
 };
 

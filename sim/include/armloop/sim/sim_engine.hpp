@@ -13,9 +13,11 @@
 //        one control period with the held torques. Time only advances with
 //        the host's commands, so the run is deterministic (and the drives'
 //        watchdog cannot fire; that is expected).
-//      - realtime: a fixed-rate loop on CLOCK_MONOTONIC: send what is due,
-//        drain the bus (latest torque per axis wins), integrate, sleep until
-//        the next period (clock_nanosleep, TIMER_ABSTIME). No Sim_Sync.
+//      - realtime: a fixed-rate loop on CLOCK_MONOTONIC at the physics
+//        substep rate: send what is due each control period, and before every
+//        substep sleep to its deadline (clock_nanosleep, TIMER_ABSTIME) and
+//        drain the bus, so a torque command acts within one substep of
+//        arriving, as on a drive whose current loop outpaces the host. No Sim_Sync.
 // It ends at --duration, when every axis was armed and the host has set each
 // one IDLE again (how a host ends a run; axes an e-stop, fault or watchdog
 // disarmed do not end it), after --idle-exit wall seconds without a host
@@ -71,8 +73,11 @@ class SimEngine {
   void send_measurements(bool encoder, bool heartbeat) noexcept;
 
   void apply_due_injections(double now_s) noexcept;
-  // One control period with the torques the drives apply now; records truth.
-  void integrate(int64_t k) noexcept;
+  // One control period in `substeps` equal ODE steps with the torques the
+  // drives apply at each; before_substep(s) runs before substep s (realtime:
+  // wait for its deadline and drain the bus). Records one truth row.
+  template <typename BeforeSubstep>
+  void integrate(int64_t k, int substeps, BeforeSubstep before_substep) noexcept;
 
   SimOptions options_;
   io::CanBus& bus_;

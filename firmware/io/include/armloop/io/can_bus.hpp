@@ -125,7 +125,15 @@ struct BusConfig {
   int ttl = 0;
   // SO_RCVBUF request in bytes (lockstep runs burst thousands of frames/s).
   int receive_buffer_bytes = 1 << 21;
+  // wait_readable() polls without sleeping for up to this long before it
+  // blocks (0 = never spin). Lockstep runs set it; see socket_wait.hpp.
+  int64_t busy_poll_ns = 0;
 };
+
+// What lockstep processes spin before blocking: longer than one step's
+// round trip through the other process (~20-50 us here), short enough that
+// an idle bus costs little.
+inline constexpr int64_t kLockstepBusyPollNs = 200'000;
 
 // Parses "udp", "udp://GROUP:PORT", "socketcan", "socketcan://IFACE" into a
 // BusConfig (other fields keep their defaults). Throws std::invalid_argument.
