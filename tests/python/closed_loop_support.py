@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 import os
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -47,12 +49,18 @@ def run(tmp_path: Path, name: str, **kwargs):
     return run_closed_loop(make_config(tmp_path, name, **kwargs))
 
 
-def trace(result) -> np.ndarray:
-    return load_csv(result.out_dir / "trace.csv")
+def _out_dir(result_or_dir) -> Path:
+    return result_or_dir if isinstance(result_or_dir, Path) else result_or_dir.out_dir
 
 
-def truth(result) -> np.ndarray:
-    return load_csv(result.out_dir / "sim_truth.csv")
+def trace(result_or_dir) -> np.ndarray:
+    """The firmware's per-tick trace of a run (a RunResult or its out dir)."""
+    return load_csv(_out_dir(result_or_dir) / "trace.csv")
+
+
+def truth(result_or_dir) -> np.ndarray:
+    """The sim's per-step ground truth of a run (a RunResult or its out dir)."""
+    return load_csv(_out_dir(result_or_dir) / "sim_truth.csv")
 
 
 def first_tick_with(trace_rows: np.ndarray, fault_bit: int) -> int | None:
@@ -62,3 +70,27 @@ def first_tick_with(trace_rows: np.ndarray, fault_bit: int) -> int | None:
 
 def torques(trace_rows: np.ndarray) -> np.ndarray:
     return np.stack([trace_rows["tau1"], trace_rows["tau2"]], axis=1)
+
+
+@contextmanager
+def lcm_listening(url: str, handlers: dict):
+    """An lcm.LCM on `url` with {channel: handler(channel, data)} subscribed,
+    serviced by a background thread for the duration of the block."""
+    import lcm
+
+    lc = lcm.LCM(url)
+    for channel, handler in handlers.items():
+        lc.subscribe(channel, handler)
+    done = threading.Event()
+
+    def pump():
+        while not done.is_set():
+            lc.handle_timeout(20)
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+    try:
+        yield lc
+    finally:
+        done.set()
+        thread.join()

@@ -12,7 +12,6 @@ import json
 import os
 import signal
 import socket
-import threading
 import time
 
 import numpy as np
@@ -25,12 +24,14 @@ from closed_loop_support import (
     FAULT_DRIVE_ERROR,
     FAULT_ENCODER_STALE,
     FAULT_ESTOP,
+    FAULT_HEARTBEAT_LOST,
     FAULT_NONFINITE_STATE,
     MODE_FAULT,
     ODRIVE_ERROR_DRV_FAULT,
     ODRIVE_ERROR_ESTOP,
     ODRIVE_ERROR_WATCHDOG,
     first_tick_with,
+    lcm_listening,
     make_config,
     run,
     torques,
@@ -84,6 +85,10 @@ def test_silenced_drive_latches_stale_encoder_and_zeroes_torque(tmp_path):
     assert np.all(torques(t)[latched:] == 0.0)
     assert np.all(t["mode"][latched:] == MODE_FAULT)
     assert np.all(t["faults"][latched:].astype(int) & FAULT_ENCODER_STALE)
+    # The drive's heartbeat stops too: lost after the 0.25 s heartbeat timeout
+    # (counted from its last heartbeat, at most 0.1 s before the silence).
+    lost = first_tick_with(t, FAULT_HEARTBEAT_LOST)
+    assert lost is not None and silenced_tick + 150 <= lost <= silenced_tick + 252, lost
     # The arm got no torque from the step after the fault on.
     truth_rows = truth(res)
     after = truth_rows["step"] > latched + 1
@@ -91,11 +96,9 @@ def test_silenced_drive_latches_stale_encoder_and_zeroes_torque(tmp_path):
 
 
 def test_estop_over_lcm_sends_can_estop_to_every_drive(tmp_path, lcm_types):
-    import lcm
-
     cfg = make_config(tmp_path, "estop", trajectory="sines:1", duration_s=6.0)
-    lc = lcm.LCM(lcm_url(cfg.lcm_port))
     pressed_at_tick = []
+    lc_box = []
 
     def on_status(_channel, data):
         status = lcm_types.arm_status_t.decode(data)
@@ -104,27 +107,21 @@ def test_estop_over_lcm_sends_can_estop_to_every_drive(tmp_path, lcm_types):
             msg.utime = int(time.time() * 1e6)
             msg.source = "pytest"
             msg.reason = "testing e-stop"
-            lc.publish("ARMLOOP_ESTOP", msg.encode())
+            lc_box[0].publish("ARMLOOP_ESTOP", msg.encode())
             pressed_at_tick.append(status.tick)
 
-    lc.subscribe("ARMLOOP_STATUS", on_status)
-    with ClosedLoop(cfg) as loop:
-        stop = threading.Event()
-        pump = threading.Thread(target=lambda: [lc.handle_timeout(20) for _ in iter(stop.is_set, True)])
-        pump.start()
-        try:
+    with lcm_listening(lcm_url(cfg.lcm_port), {"ARMLOOP_STATUS": on_status}) as lc:
+        lc_box.append(lc)
+        with ClosedLoop(cfg) as loop:
             fw_rc, sim_rc = loop.wait()
-        finally:
-            stop.set()
-            pump.join()
     assert (fw_rc, sim_rc) == (0, 0)
     assert pressed_at_tick, "never saw ARMLOOP_STATUS to press e-stop on"
     m = compute_run_metrics(cfg.out_dir, cfg)
-    t = np.genfromtxt(cfg.out_dir / "trace.csv", delimiter=",", names=True)
+    t = trace(cfg.out_dir)
     latched = first_tick_with(t, FAULT_ESTOP)
     assert latched is not None and latched >= pressed_at_tick[0]
     assert np.all(torques(t)[latched:] == 0.0)
-    truth_rows = np.genfromtxt(cfg.out_dir / "sim_truth.csv", delimiter=",", names=True)
+    truth_rows = truth(cfg.out_dir)
     after = truth_rows["step"] > latched + 2
     for j in (1, 2):
         assert np.all(truth_rows[f"state{j}"][after] == AXIS_IDLE)
@@ -159,6 +156,10 @@ def test_drive_error_in_heartbeat_latches_drive_error(tmp_path):
     assert np.all(torques(t)[latched:] == 0.0)
     truth_rows = truth(res)
     assert np.any(truth_rows["err1"].astype(int) & ODRIVE_ERROR_DRV_FAULT)
+    # The firmware asked the drive for details (RTR Get_Error) and got them.
+    detail = res.metrics["firmware_stats"]["drive_errors"][0]
+    assert detail["active_errors"] & ODRIVE_ERROR_DRV_FAULT
+    assert detail["heartbeat_axis_error"] & ODRIVE_ERROR_DRV_FAULT
 
 
 def test_malformed_frames_and_garbage_are_counted_and_ignored(tmp_path, lcm_types):
@@ -204,14 +205,14 @@ def test_sim_drive_watchdog_zeroes_torque_when_commands_stop(tmp_path):
         time.sleep(0.5)
         os.kill(loop.firmware.pid, signal.SIGCONT)
         loop.wait()
-    truth_rows = np.genfromtxt(cfg.out_dir / "sim_truth.csv", delimiter=",", names=True)
+    truth_rows = truth(cfg.out_dir)
     tripped = truth_rows["err1"].astype(int) & ODRIVE_ERROR_WATCHDOG
     assert np.any(tripped), "watchdog never fired"
     first = int(np.nonzero(tripped)[0][0])
     assert np.all(truth_rows["tau1"][first + 1:] == 0.0)
     assert np.all(truth_rows["state1"][first + 1:] == AXIS_IDLE)
     # When it wakes up the firmware sees the drive error and latches it.
-    t = np.genfromtxt(cfg.out_dir / "trace.csv", delimiter=",", names=True)
+    t = trace(cfg.out_dir)
     assert first_tick_with(t, FAULT_DRIVE_ERROR) is not None
 
 

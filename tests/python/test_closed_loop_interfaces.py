@@ -17,7 +17,7 @@ import pytest
 from armloop import can_protocol, paths
 from armloop.closed_loop import ClosedLoop, firmware_command, lcm_url
 from armloop.socketcan import unavailable_reason as socketcan_unavailable_reason
-from closed_loop_support import make_config, run, trace
+from closed_loop_support import lcm_listening, make_config, run, trace
 
 pytestmark = pytest.mark.usefixtures("multicast", "build_dir")
 
@@ -61,33 +61,21 @@ def test_python_can_logger_records_the_bus_and_the_dbc_decodes_it(tmp_path):
         assert counts.get((node, "Heartbeat"), 0) >= 10
         assert counts.get((node, "Set_Axis_State"), 0) >= 1
     # Motor torque on the wire = joint torque / gear ratio (joint 1: +1 direction).
-    t = trace(type("R", (), {"out_dir": cfg.out_dir})())
+    t = trace(cfg.out_dir)
     assert max(abs(x) for x in torques) == pytest.approx(
         np.max(np.abs(t["tau1"])) / cfg.gear[0], rel=0.05)
 
 
 def test_lcm_status_and_sim_truth_decode_with_the_generated_types(tmp_path, lcm_types):
-    import lcm
-
     cfg = make_config(tmp_path, "lcm", trajectory="sines:1", duration_s=2.0, clock="realtime")
-    lc = lcm.LCM(lcm_url(cfg.lcm_port))
     statuses, truths = [], []
-    lc.subscribe("ARMLOOP_STATUS", lambda _c, d: statuses.append(lcm_types.arm_status_t.decode(d)))
-    lc.subscribe("ARMLOOP_SIM_TRUTH", lambda _c, d: truths.append(lcm_types.sim_truth_t.decode(d)))
-    done = threading.Event()
-
-    def pump():
-        while not done.is_set():
-            lc.handle_timeout(20)
-
-    pumper = threading.Thread(target=pump)
-    pumper.start()
-    try:
+    handlers = {
+        "ARMLOOP_STATUS": lambda _c, d: statuses.append(lcm_types.arm_status_t.decode(d)),
+        "ARMLOOP_SIM_TRUTH": lambda _c, d: truths.append(lcm_types.sim_truth_t.decode(d)),
+    }
+    with lcm_listening(lcm_url(cfg.lcm_port), handlers):
         with ClosedLoop(cfg) as loop:
             assert loop.wait() == (0, 0)
-    finally:
-        done.set()
-        pumper.join()
     # 2 s at 1 kHz, status every 10th tick, truth every 10th step.
     assert len(statuses) > 150 and len(truths) > 150
     s = statuses[len(statuses) // 2]

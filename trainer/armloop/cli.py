@@ -100,6 +100,20 @@ def demo(
     run_demo(out.resolve(), bus=bus, clock=clock)
 
 
+@app.command()
+def bench(
+    out: Path = typer.Option(Path("out/bench"), "--out", help="output directory"),
+    runs: int = typer.Option(5, help="lockstep runs"),
+) -> None:
+    """Benchmark the closed loop (lockstep speed, realtime deadlines, tick compute, bus
+    load); prints a report, never gates anything."""
+    from armloop.bench import run_bench
+
+    netns.reexec_in_private_netns()
+    build_mod.ensure_built("release")
+    run_bench(out.resolve(), lockstep_runs=runs)
+
+
 def main() -> None:
     app()
 

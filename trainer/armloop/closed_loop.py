@@ -28,6 +28,8 @@ DEFAULT_GEAR = (20.0, 12.0)
 DEFAULT_DIRECTION = (1, -1)
 DEFAULT_ZERO_OFFSET_REV = (0.125, -0.3)
 
+REALTIME_SIM_STALE_TICKS = 20
+
 # Arm hanging straight down, at rest.
 DEFAULT_Q0 = (-math.pi / 2, 0.0)
 
@@ -69,6 +71,11 @@ class RunConfig:
     firmware_args: list[str] = field(default_factory=list)
     sim_args: list[str] = field(default_factory=list)
     status_decimation: int = 10
+    # Ticks without an encoder estimate before ENCODER_STALE latches. None:
+    # the firmware's 3 in lockstep; in realtime REALTIME_SIM_STALE_TICKS,
+    # because a simulator on a host without real-time scheduling stalls for
+    # milliseconds now and then, which a real drive would not.
+    encoder_stale_ticks: int | None = None
 
     def bus_spec(self) -> str:
         if self.bus == "udp":
@@ -147,6 +154,10 @@ def sim_command(cfg: RunConfig) -> list[str]:
 
 
 def firmware_command(cfg: RunConfig) -> list[str]:
+    stale = cfg.encoder_stale_ticks
+    if stale is None and cfg.clock == "realtime":
+        stale = REALTIME_SIM_STALE_TICKS
+    extra = [] if stale is None else ["--encoder-stale-ticks", str(stale)]
     return [
         str(paths.binary("armloop_firmware")),
         *drive_train_flags(cfg),
@@ -156,6 +167,7 @@ def firmware_command(cfg: RunConfig) -> list[str]:
         "--status-decimation", str(cfg.status_decimation),
         "--trace-csv", str(cfg.out_dir / "trace.csv"),
         "--stats-json", str(cfg.out_dir / "firmware_stats.json"),
+        *extra,
         *cfg.firmware_args,
     ]
 

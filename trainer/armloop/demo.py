@@ -9,11 +9,12 @@ numbers and writes DIR/summary.json and DIR/figure7.png.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
+
+from armloop.console import report_console
 
 from armloop.closed_loop import RunConfig, run_closed_loop
 from armloop.plots import figure7
@@ -37,8 +38,7 @@ def _fmt(v, digits=4) -> str:
 
 def run_demo(out_dir: Path, bus: str = "udp", clock: str = "lockstep",
              duration_s: float = 10.0, console: Console | None = None) -> dict:
-    # Logs and pipes get a fixed width; Rich would otherwise squeeze to 80.
-    console = console or (Console() if sys.stdout.isatty() else Console(width=110))
+    console = console or report_console()
     results = []
     for trajectory in TEST_TRAJECTORIES:
         for t_dist in (None, DISTURBANCE_TIME_S):

@@ -34,10 +34,19 @@ template <int N, class Model>
 bool ControlLoop<N, Model>::drain_until_sync(int64_t timeout_ns) noexcept {
   const int64_t deadline = monotonic_ns() + timeout_ns;
   io::CanFrame frame;
+  lockstep_rx_ns_ = 0;
   for (;;) {
+    // Only the time spent reading and decoding counts as the tick's receive
+    // section; waiting for the simulator's next frame is not compute.
+    int64_t t0 = monotonic_ns();
     while (bus_.receive(frame) == io::ReceiveStatus::kFrame) {
-      if (drives_.consume(frame)) return true;
+      const bool sync = drives_.consume(frame);
+      const int64_t t1 = monotonic_ns();
+      lockstep_rx_ns_ += t1 - t0;
+      t0 = t1;
+      if (sync) return true;
     }
+    lockstep_rx_ns_ += monotonic_ns() - t0;
     const int64_t left = deadline - monotonic_ns();
     if (left <= 0) return false;
     bus_.wait_readable(std::chrono::nanoseconds(left));
@@ -151,13 +160,13 @@ LoopStats ControlLoop<N, Model>::run_lockstep(bool first_sync_pending) {
         break;
       }
     }
-    const int64_t start = monotonic_ns();
     if (!(tick_ == 0 && first_sync_pending) && !drain_until_sync(timeout_ns)) {
       ++stats_.lockstep_timeouts;
       stats_.ended_by_timeout = true;
       break;
     }
-    control_and_send(start, monotonic_ns());
+    const int64_t rx_end = monotonic_ns();
+    control_and_send(rx_end - lockstep_rx_ns_, rx_end);
   }
   stats_.ticks = tick_;
   return stats_;

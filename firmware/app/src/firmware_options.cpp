@@ -58,7 +58,9 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
     throw std::invalid_argument("--rate: expected 10..20000 Hz");
   }
   o.duration_s = flags.number("duration", 10.0);
-  if (!(o.duration_s > 0.0)) throw std::invalid_argument("--duration: must be > 0");
+  if (!(o.duration_s > 0.0 && std::isfinite(o.duration_s))) {
+    throw std::invalid_argument("--duration: must be finite and > 0");
+  }
   o.loop.ticks = static_cast<int64_t>(std::llround(o.duration_s * o.loop.rate_hz));
   o.loop.lockstep_timeout_s = flags.number("lockstep-timeout", 2.0);
 
@@ -70,9 +72,24 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
     if (nodes[j] < 0 || nodes[j] > 63 || nodes[j] != std::floor(nodes[j])) {
       throw std::invalid_argument("--nodes: node ids are integers 0..63");
     }
+    // Checked before the int conversion, which would turn 1.5 into 1.
+    if (direction[j] != 1.0 && direction[j] != -1.0) {
+      throw std::invalid_argument("--direction: expected +1 or -1 per joint");
+    }
     o.drives[j].node_id = static_cast<uint8_t>(nodes[j]);
     o.drives[j].mapping = can::DriveMapping{gear[j], static_cast<int>(direction[j]), zero[j]};
-    o.drives[j].mapping.validate();
+    try {
+      o.drives[j].mapping.validate();
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("--gear/--zero-offset, joint " + std::to_string(j) + ": " + e.what());
+    }
+  }
+  for (int a = 0; a < kJoints; ++a) {
+    for (int b = a + 1; b < kJoints; ++b) {
+      if (o.drives[a].node_id == o.drives[b].node_id) {
+        throw std::invalid_argument("--nodes: the drives need different node ids");
+      }
+    }
   }
 
   o.controller = flags.text("controller", "asmc");
@@ -98,7 +115,11 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   o.publisher.trace_csv = flags.text("trace-csv", "");
   o.publisher.rate_hz = o.loop.rate_hz;
   o.stats_json = flags.text("stats-json", "");
-  o.telemetry_capacity = static_cast<size_t>(flags.integer("telemetry-capacity", 0));
+  const long telemetry_capacity = flags.integer("telemetry-capacity", 0);
+  if (telemetry_capacity < 0 || telemetry_capacity > (1L << 30)) {
+    throw std::invalid_argument("--telemetry-capacity: expected 0..2^30 records");
+  }
+  o.telemetry_capacity = static_cast<size_t>(telemetry_capacity);
 
   o.sched_fifo_priority = static_cast<int>(flags.integer("sched-fifo", 0));
   o.mlockall = flags.flag("mlockall");

@@ -100,7 +100,7 @@ int run(const FirmwareOptions& o) {
   drives.send_axis_state(can::AxisState::kIdle);
   publisher.stop();
 
-  StatsReport report{o, stats, *workspace, drives.counters(), bus->counters(),
+  StatsReport report{o, stats, *workspace, drives, bus->counters(),
                      publisher.counters(), telemetry.dropped()};
   if (!o.stats_json.empty()) write_stats_json(o.stats_json, report);
   print_summary(stderr, report);

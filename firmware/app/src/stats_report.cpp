@@ -14,6 +14,7 @@ long long i(int64_t v) { return static_cast<long long>(v); }
 }  // namespace
 
 void write_stats_json(const std::string& path, const StatsReport& r) {
+  const DriveCounters& d = r.drive_bank.counters();
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) {
     throw std::runtime_error("stats: cannot write '" + path + "': " + std::strerror(errno));
@@ -36,12 +37,23 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
   std::fprintf(f, "  \"final_mode\": %d,\n", static_cast<int>(r.workspace.mode));
   std::fprintf(f, "  \"rejected_starts\": %lld,\n", i(r.workspace.rejected_starts));
   std::fprintf(f, "  \"telemetry_dropped\": %llu,\n", u(r.telemetry_dropped));
+  std::fprintf(f, "  \"drive_errors\": [");
+  for (int j = 0; j < kJoints; ++j) {
+    // What each drive last answered to Get_Error (asked when its heartbeat
+    // reported an error), and what its last heartbeat said.
+    const can::ErrorStatus& e = r.drive_bank.error_status(j);
+    std::fprintf(f, "%s{\"node_id\": %d, \"heartbeat_axis_error\": %u, \"active_errors\": %u, "
+                    "\"disarm_reason\": %u}",
+                 j == 0 ? "" : ", ", r.drive_bank.drives()[j].node_id,
+                 r.drive_bank.feedback().axis_error[j], e.active_errors, e.disarm_reason);
+  }
+  std::fprintf(f, "],\n");
   std::fprintf(f, "  \"drives\": {\"encoder_frames\": %llu, \"heartbeats\": %llu, "
                   "\"rejected_nonfinite\": %llu, \"bad_frames\": %llu, \"ignored_frames\": %llu, "
                   "\"error_frames\": %llu, \"sync_frames\": %llu, \"tx_failed\": %llu},\n",
-               u(r.drives.encoder_frames), u(r.drives.heartbeats), u(r.drives.rejected_nonfinite),
-               u(r.drives.bad_frames), u(r.drives.ignored_frames), u(r.drives.error_frames),
-               u(r.drives.sync_frames), u(r.drives.tx_failed));
+               u(d.encoder_frames), u(d.heartbeats), u(d.rejected_nonfinite),
+               u(d.bad_frames), u(d.ignored_frames), u(d.error_frames),
+               u(d.sync_frames), u(d.tx_failed));
   std::fprintf(f, "  \"bus_counters\": {\"tx_frames\": %llu, \"tx_data_bytes\": %llu, "
                   "\"tx_failed\": %llu, \"rx_frames\": %llu, \"rx_filtered\": %llu, "
                   "\"rx_malformed\": %llu, \"rx_error_frames\": %llu},\n",
@@ -57,13 +69,14 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
 }
 
 void print_summary(std::FILE* out, const StatsReport& r) {
+  const DriveCounters& d = r.drive_bank.counters();
   const double sim_s = static_cast<double>(r.loop.ticks) / r.options.loop.rate_hz;
   std::fprintf(out,
                "[firmware] %lld ticks (%.2f s) in %.2f s wall (x%.1f), %lld deadline misses, "
                "max tick %.1f us, faults 0x%X, bad frames %llu, telemetry dropped %llu\n",
                i(r.loop.ticks), sim_s, r.loop.wall_s, r.loop.wall_s > 0 ? sim_s / r.loop.wall_s : 0.0,
                i(r.loop.deadline_misses), static_cast<double>(r.loop.max_compute_ns) * 1e-3,
-               r.workspace.faults, u(r.bus.rx_malformed + r.drives.bad_frames),
+               r.workspace.faults, u(r.bus.rx_malformed + d.bad_frames),
                u(r.telemetry_dropped));
 }
 

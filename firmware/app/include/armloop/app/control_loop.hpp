@@ -65,7 +65,9 @@ class ControlLoop {
   void control_and_send(int64_t tick_start_ns, int64_t rx_end_ns) noexcept;
   // Realtime receive: consumes everything the bus has right now.
   void drain_bus() noexcept;
-  // Lockstep receive: consumes frames until a Sim_Sync (true) or the timeout (false).
+  // Lockstep receive: consumes frames until a Sim_Sync (true) or the timeout
+  // (false); the time spent reading and decoding (not waiting) is the tick's
+  // receive section.
   bool drain_until_sync(int64_t timeout_ns) noexcept;
 
  private:
@@ -88,6 +90,7 @@ class ControlLoop {
   ControlOutput<N> out_;
   LoopStats stats_;
   int64_t tick_ = 0;
+  int64_t lockstep_rx_ns_ = 0;  // receive + decode time of this step's frames
   std::array<bool, N> error_detail_requested_{};
 };
 

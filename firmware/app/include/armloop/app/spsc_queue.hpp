@@ -10,8 +10,10 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 
 namespace armloop::app {
@@ -24,6 +26,11 @@ class SpscQueue {
   // Capacity is rounded up to a power of two (set-up: allocates, may throw).
   explicit SpscQueue(size_t min_capacity) {
     if (min_capacity == 0) throw std::invalid_argument("SpscQueue: capacity must be > 0");
+    // Beyond the largest power of two the doubling below would wrap to 0 and never end.
+    if (min_capacity > (std::numeric_limits<size_t>::max() >> 1) + 1) {
+      throw std::invalid_argument("SpscQueue: capacity " + std::to_string(min_capacity) +
+                                  " cannot be rounded up to a power of two");
+    }
     size_t capacity = 1;
     while (capacity < min_capacity) capacity <<= 1;
     mask_ = capacity - 1;

@@ -19,7 +19,7 @@ struct StatsReport {
   const FirmwareOptions& options;
   const LoopStats& loop;
   const ControllerWorkspace<kJoints>& workspace;
-  const DriveCounters& drives;
+  const DriveBank<kJoints>& drive_bank;
   const io::BusCounters& bus;
   const PublisherCounters& publisher;
   uint64_t telemetry_dropped;
