@@ -15,6 +15,7 @@ target_include_directories(lcm_types SYSTEM INTERFACE
   $<BUILD_INTERFACE:${ARMLOOP_LCM_GEN_DIR}>
   $<INSTALL_INTERFACE:include>)
 armloop_export(lcm_types)
+install(DIRECTORY ${ARMLOOP_LCM_GEN_DIR}/armloop_msgs DESTINATION include FILES_MATCHING PATTERN "*.hpp")
 
 # Python bindings: a plain directory the host tools put on sys.path
 # (armloop.paths.lcm_python_dir()); built by default so `armloop` finds them.

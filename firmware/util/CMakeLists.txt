@@ -4,3 +4,4 @@ target_include_directories(util INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 armloop_export(util)
+install(DIRECTORY include/ DESTINATION include)
