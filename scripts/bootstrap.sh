@@ -52,11 +52,18 @@ ensure_venv() {
   if [ -x "$VENV/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
     return 0
   fi
-  say "creating the project venv in $VENV"
+  say "creating the project venv in $VENV (pinned: trainer/requirements.lock)"
   [ -x "$VENV/bin/python" ] || /usr/bin/python3 -m venv "$VENV"
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/trainer/requirements.lock"
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT/trainer"
+  local log="$VENV/pip-install.log"
+  if ! {
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --upgrade pip &&
+      "$VENV/bin/python" -m pip install --disable-pip-version-check -r "$ROOT/trainer/requirements.lock" &&
+      "$VENV/bin/python" -m pip install --disable-pip-version-check --no-deps -e "$ROOT/trainer"
+  } >"$log" 2>&1; then
+    tail -n 40 "$log" >&2
+    echo "[armloop setup] pip install failed (full log: $log)" >&2
+    exit 1
+  fi
   echo "$want" >"$stamp"
 }
 

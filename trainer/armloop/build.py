@@ -15,6 +15,8 @@ def ensure_built(preset: str = "release", quiet: bool = True) -> None:
     build = paths.REPO_ROOT / "build" / preset
     env = dict(os.environ)
     if not (build / "build.ninja").exists():
+        print(f"[armloop] configuring and building {build} (the first build takes a few minutes)",
+              file=sys.stderr, flush=True)
         _run(
             ["cmake", "--preset", preset, f"-DARMLOOP_PYTHON={sys.executable}"],
             env,

@@ -44,8 +44,10 @@ def tracking_error_figure(out_dir: Path, cfg, name: str = "tracking_error.png") 
 
 
 def figure7(runs: list[tuple[str, Path, float | None]], path: Path) -> Path:
-    """Overlay of several runs of one trajectory: (label, run dir, t_dist)."""
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    """Overlay of several runs of one trajectory: (label, run dir, t_dist).
+    Row (c) zooms into the half second after the disturbance."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5))
+    t_zoom = next((d for _, _, d in runs if d is not None), None)
     for i, (label, run_dir, t_dist) in enumerate(runs):
         trace = load_csv(run_dir / "trace.csv")
         t = trace["t"]
@@ -55,16 +57,22 @@ def figure7(runs: list[tuple[str, Path, float | None]], path: Path) -> Path:
                 axes[0, j].plot(t, np.degrees(trace[f"qd{j + 1}"]), "k--", lw=1.2, label="desired")
             axes[0, j].plot(t, np.degrees(trace[f"q{j + 1}"]), f"C{i}", lw=1.0, label=label)
             axes[1, j].plot(t, err[:, j], f"C{i}", lw=0.8, label=label)
+            if t_zoom is not None:
+                near = (t >= t_zoom - 0.05) & (t <= t_zoom + 0.5)
+                axes[2, j].plot(t[near], err[near, j], f"C{i}", lw=1.0, label=label)
             if t_dist is not None:
-                axes[1, j].axvline(t_dist, color="0.5", ls=":", lw=1)
+                for row in (1, 2):
+                    axes[row, j].axvline(t_dist, color="0.5", ls=":", lw=1)
     for j in range(2):
         axes[0, j].set_title(f"(a) joint {j + 1}: desired vs actual")
         axes[0, j].set_ylabel("q (deg)")
         axes[1, j].set_title(f"(b) joint {j + 1}: tracking error")
         axes[1, j].set_ylabel("e (deg)")
-        axes[1, j].set_xlabel("t (s)")
-        axes[0, j].legend(fontsize=8, loc="upper right")
-        axes[1, j].legend(fontsize=8, loc="upper right")
+        axes[2, j].set_title(f"(c) joint {j + 1}: tracking error after the disturbance")
+        axes[2, j].set_ylabel("e (deg)")
+        axes[2, j].set_xlabel("t (s)")
+        for row in range(3):
+            axes[row, j].legend(fontsize=8, loc="upper right")
     fig.suptitle("ASMC with and without disturbance (cf. Patel et al., Figure 7)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
