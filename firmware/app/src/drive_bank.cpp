@@ -104,6 +104,7 @@ bool DriveBank<N>::consume(const io::CanFrame& frame) noexcept {
       feedback_.axis_state[j] = static_cast<uint8_t>(msg.heartbeat.axis_state);
       feedback_.heartbeat_age_ticks[j] = 0;
       seen_heartbeat_[j] = true;
+      ++heartbeats_[j];
       ++counters_.heartbeats;
       return false;
     case can::MessageKind::kErrorStatus:
@@ -181,13 +182,15 @@ void DriveBank<N>::arm(double timeout_s) {
     send(can::encode(d.node_id, can::SetControllerMode{can::ControlMode::kTorque,
                                                         can::InputMode::kPassthrough}));
   }
-  // A heartbeat from before the request must not count as its confirmation.
+  // A heartbeat from before the request must not count as its confirmation,
+  // nor one in flight before Clear_Errors as a refusal.
   seen_heartbeat_.fill(false);
+  const std::array<uint32_t, N> heartbeats_before = heartbeats_;
   send_axis_state(can::AxisState::kClosedLoopControl);
   auto armed = [&] {
     for (int j = 0; j < N; ++j) {
       if (!seen_heartbeat_[j]) return false;
-      if (feedback_.axis_error[j] != 0) {
+      if (feedback_.axis_error[j] != 0 && heartbeats_[j] - heartbeats_before[j] >= 2) {
         throw std::runtime_error("drive node " + std::to_string(drives_[j].node_id) +
                                  " refused CLOSED_LOOP_CONTROL: axis_error=" +
                                  hex(feedback_.axis_error[j]));

@@ -57,12 +57,17 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   if (!(o.loop.rate_hz >= 10.0 && o.loop.rate_hz <= 20000.0)) {
     throw std::invalid_argument("--rate: expected 10..20000 Hz");
   }
-  o.duration_s = flags.number("duration", 10.0);
-  if (!(o.duration_s > 0.0 && std::isfinite(o.duration_s))) {
-    throw std::invalid_argument("--duration: must be finite and > 0");
-  }
+  // Durations, timeouts and limits: finite and > 0, or the flag is named.
+  auto positive = [&flags](const char* name, double fallback) {
+    const double v = flags.number(name, fallback);
+    if (!(std::isfinite(v) && v > 0.0)) {
+      throw std::invalid_argument(std::string("--") + name + ": must be finite and > 0");
+    }
+    return v;
+  };
+  o.duration_s = positive("duration", 10.0);
   o.loop.ticks = static_cast<int64_t>(std::llround(o.duration_s * o.loop.rate_hz));
-  o.loop.lockstep_timeout_s = flags.number("lockstep-timeout", 2.0);
+  o.loop.lockstep_timeout_s = positive("lockstep-timeout", 2.0);
 
   const auto nodes = flags.numbers<kJoints>("nodes", {0, 1});
   const auto gear = flags.numbers<kJoints>("gear", {1, 1});
@@ -90,6 +95,10 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
         throw std::invalid_argument("--nodes: the drives need different node ids");
       }
     }
+    if (o.loop.clock == ClockMode::kLockstep && o.drives[a].node_id == can::node_of(can::kSimSyncId)) {
+      throw std::invalid_argument("--nodes: node " + std::to_string(can::node_of(can::kSimSyncId)) +
+                                  " is taken by Sim_Sync (id 0x080) in lockstep");
+    }
   }
 
   o.controller = flags.text("controller", "asmc");
@@ -101,17 +110,18 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   const Vec2 default_tau_max = twolink_default_tau_max();
   o.tau_max = flags.numbers<kJoints>("tau-max", {default_tau_max(0), default_tau_max(1)});
   for (double t : o.tau_max) {
-    if (!(t > 0.0)) throw std::invalid_argument("--tau-max: limits must be > 0");
+    if (!(std::isfinite(t) && t > 0.0)) throw std::invalid_argument("--tau-max: limits must be finite and > 0");
   }
   o.encoder_stale_ticks = static_cast<int>(flags.integer("encoder-stale-ticks", 3));
   if (o.encoder_stale_ticks < 1) throw std::invalid_argument("--encoder-stale-ticks: must be >= 1");
-  o.heartbeat_timeout_s = flags.number("heartbeat-timeout", 0.25);
-  o.tracking_limit_rad = flags.number("tracking-limit", 0.35);
+  o.heartbeat_timeout_s = positive("heartbeat-timeout", 0.25);
+  o.tracking_limit_rad = positive("tracking-limit", 0.35);
   o.autostart = !flags.flag("no-autostart");
-  o.arm_timeout_s = flags.number("arm-timeout", 5.0);
+  o.arm_timeout_s = positive("arm-timeout", 5.0);
 
   o.publisher.lcm_url = flags.text("lcm-url", o.publisher.lcm_url);
   o.publisher.status_decimation = static_cast<int>(flags.integer("status-decimation", 10));
+  if (o.publisher.status_decimation < 0) throw std::invalid_argument("--status-decimation: must be >= 0");
   o.publisher.trace_csv = flags.text("trace-csv", "");
   o.publisher.rate_hz = o.loop.rate_hz;
   o.stats_json = flags.text("stats-json", "");

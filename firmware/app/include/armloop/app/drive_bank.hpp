@@ -75,10 +75,12 @@ class DriveBank {
   const std::array<DriveConfig, N>& drives() const noexcept { return drives_; }
 
   // ---- set-up (blocking, throwing) ----------------------------------------
-  // Clears errors, selects torque/passthrough mode, waits for a first encoder
-  // estimate of every drive, then requests CLOSED_LOOP_CONTROL and waits
-  // until every heartbeat confirms it. Throws std::runtime_error naming the
-  // drive and its reported error when it refuses or times out.
+  // Waits for a first encoder estimate and heartbeat of every drive, clears
+  // errors, selects torque/passthrough mode, requests CLOSED_LOOP_CONTROL
+  // and waits until every heartbeat confirms it. Throws std::runtime_error
+  // naming the drive and its reported error when it refuses (an error in two
+  // heartbeats after the request: the first may predate Clear_Errors), or
+  // naming what it waited for on a timeout.
   void arm(double timeout_s);
 
   // True once if a Sim_Sync arrived while arm() was still reading the bus:
@@ -103,6 +105,7 @@ class DriveBank {
   std::array<can::ErrorStatus, N> error_status_{};
   std::array<bool, N> seen_encoder_{};
   std::array<bool, N> seen_heartbeat_{};
+  std::array<uint32_t, N> heartbeats_{};  // per drive, since construction
   DriveCounters counters_;
   uint32_t last_sync_step_ = 0;
   bool sync_seen_during_setup_ = false;
