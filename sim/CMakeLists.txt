@@ -30,8 +30,8 @@ add_library(sim_engine
   src/truth_publisher.cpp)
 target_include_directories(sim_engine PUBLIC ${_sim_include})
 target_link_libraries(sim_engine
-  PUBLIC sim_physics sim_drives armloop::io
-  PRIVATE armloop::util armloop::lcm_types lcm)
+  PUBLIC sim_physics sim_drives armloop::io armloop::util
+  PRIVATE armloop::lcm_types lcm)
 armloop_target_warnings(sim_engine)
 armloop_export(sim_engine)
 

@@ -11,8 +11,8 @@ target_include_directories(firmware_app PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(firmware_app
-  PUBLIC armloop::core armloop::can_protocol armloop::io Threads::Threads
-  PRIVATE armloop::util armloop::lcm_types lcm)
+  PUBLIC armloop::core armloop::can_protocol armloop::io armloop::util Threads::Threads
+  PRIVATE armloop::lcm_types lcm)
 armloop_target_warnings(firmware_app)
 armloop_export(firmware_app)
 

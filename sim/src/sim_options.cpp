@@ -78,15 +78,8 @@ SimOptions SimOptions::parse(int argc, char** argv) {
   SimOptions o;
   o.bus = io::parse_bus_spec(flags.text("bus", "udp"));
 
-  const std::string clock = flags.text("clock", "lockstep");
-  if (clock == "lockstep") {
-    o.clock = ClockMode::kLockstep;
-    o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
-  } else if (clock == "realtime") {
-    o.clock = ClockMode::kRealtime;
-  } else {
-    throw std::invalid_argument("--clock: expected lockstep or realtime, got '" + clock + "'");
-  }
+  o.clock = util::parse_clock_mode(flags.text("clock", "lockstep"));
+  if (o.clock == ClockMode::kLockstep) o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
   o.rate_hz = flags.number("rate", o.rate_hz);
   if (!(o.rate_hz >= 10.0 && o.rate_hz <= 20000.0)) {
     throw std::invalid_argument("--rate " + str(o.rate_hz) + ": expected 10..20000 Hz");

@@ -28,3 +28,12 @@ def build_dir():
 @pytest.fixture(scope="session")
 def lcm_types():
     return paths.import_lcm_types()
+
+
+@pytest.fixture(scope="session")
+def probe(build_dir):
+    """armloop_can_probe: the C++ CAN layer as a command-line peer."""
+    path = paths.binary("armloop_can_probe")
+    if not path.exists():
+        pytest.fail(f"{path} is not built (cmake --build {build_dir} --target armloop_can_probe)")
+    return path

@@ -18,7 +18,6 @@ import can
 import pytest
 
 from armloop import can_protocol as cp
-from armloop import paths
 
 # The probe prints the C++ codec's struct members; these are their DBC signals.
 CPP_FIELD_TO_SIGNAL = {
@@ -50,13 +49,6 @@ PROBE_FRAMES = [
     "03C#R8",                # node 1 requests Get_Torques
 ]
 
-
-@pytest.fixture
-def probe(build_dir):
-    path = paths.binary("armloop_can_probe")
-    if not path.exists():
-        pytest.fail(f"{path} is not built (cmake --build {build_dir} --target armloop_can_probe)")
-    return path
 
 
 @pytest.fixture

@@ -13,7 +13,7 @@ import can
 import pytest
 
 from armloop import can_protocol as cp
-from armloop import paths, socketcan
+from armloop import socketcan
 
 INTERFACE = "vcan0"
 
@@ -27,13 +27,6 @@ def vcan():
     yield bus
     bus.shutdown()
 
-
-@pytest.fixture
-def probe(build_dir):
-    path = paths.binary("armloop_can_probe")
-    if not path.exists():
-        pytest.fail(f"{path} is not built (cmake --build {build_dir} --target armloop_can_probe)")
-    return path
 
 
 def test_python_can_receives_probe_frames(vcan, probe):

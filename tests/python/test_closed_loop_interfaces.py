@@ -8,7 +8,6 @@ import csv
 import math
 import subprocess
 import threading
-import time
 
 import can
 import numpy as np

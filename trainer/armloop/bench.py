@@ -65,7 +65,7 @@ def run_bench(out_dir: Path, lockstep_runs: int = 5, duration_s: float = 10.0,
             "tick_us": _sections([realtime.out_dir]),
             "avg_rmse_deg": realtime.metrics["avg_rmse_deg"],
         },
-        "bus": m0["bus"],
+        "bus": m0["bus_frames"],
     }
     (out_dir / "loop_bench.json").write_text(json.dumps(report, indent=2))
 

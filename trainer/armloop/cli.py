@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from armloop import build as build_mod
-from armloop import netns, paths
+from armloop import netns
 
 app = typer.Typer(
     add_completion=False,

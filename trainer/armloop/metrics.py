@@ -96,6 +96,7 @@ def compute_run_metrics(out_dir: Path, cfg) -> dict:
     e = err[tracking] if tracking.any() else err
     rmse = np.sqrt(np.mean(e**2, axis=0))
     seconds = len(trace) / cfg.rate_hz
+    bus = bus_load(fw_stats, sim_stats, seconds)
 
     m: dict = {
         "controller": cfg.controller,
@@ -117,8 +118,8 @@ def compute_run_metrics(out_dir: Path, cfg) -> dict:
         "tick_sections_us": {
             name: _percentiles(trace[f"{name}_us"]) for name in ("rx", "control", "tx")
         },
-        "bus_load": bus_load(fw_stats, sim_stats, seconds)["nominal"],
-        "bus": bus_load(fw_stats, sim_stats, seconds),
+        "bus_load": bus["nominal"],
+        "bus_frames": bus,
         "realtime_factor": fw_stats.get("realtime_factor"),
         "faults": int(fw_stats.get("faults", 0)),
         "max_abs_tau_nm": [float(np.max(np.abs(trace[f"tau{j}"]))) for j in range(1, JOINTS + 1)],

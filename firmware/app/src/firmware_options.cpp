@@ -44,15 +44,8 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   FirmwareOptions o;
   o.bus = io::parse_bus_spec(flags.text("bus", "udp"));
 
-  const std::string clock = flags.text("clock", "lockstep");
-  if (clock == "lockstep") {
-    o.loop.clock = ClockMode::kLockstep;
-    o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
-  } else if (clock == "realtime") {
-    o.loop.clock = ClockMode::kRealtime;
-  } else {
-    throw std::invalid_argument("--clock: expected lockstep or realtime, got '" + clock + "'");
-  }
+  o.loop.clock = util::parse_clock_mode(flags.text("clock", "lockstep"));
+  if (o.loop.clock == ClockMode::kLockstep) o.bus.busy_poll_ns = io::kLockstepBusyPollNs;
   o.loop.rate_hz = flags.number("rate", 1000.0);
   if (!(o.loop.rate_hz >= 10.0 && o.loop.rate_hz <= 20000.0)) {
     throw std::invalid_argument("--rate: expected 10..20000 Hz");

@@ -14,15 +14,13 @@
 #include "armloop/sim/fault_injection.hpp"
 #include "armloop/sim/odrive_axis.hpp"
 #include "armloop/sim/twolink_ode.hpp"
+#include "armloop/util/clock_mode.hpp"
 
 namespace armloop::sim {
 
 inline constexpr int kJoints = TwoLinkOde::kJoints;
 
-enum class ClockMode : uint8_t {
-  kLockstep,  // one step per Sim_Sync round trip: deterministic, as fast as the host
-  kRealtime,  // fixed-rate loop on CLOCK_MONOTONIC, no Sim_Sync
-};
+using util::ClockMode;
 
 struct SimOptions {
   io::BusConfig bus;

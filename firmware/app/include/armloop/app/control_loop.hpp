@@ -24,10 +24,11 @@
 #include "armloop/app/telemetry.hpp"
 #include "armloop/core/controller.hpp"
 #include "armloop/io/can_bus.hpp"
+#include "armloop/util/clock_mode.hpp"
 
 namespace armloop::app {
 
-enum class ClockMode : uint8_t { kLockstep, kRealtime };
+using util::ClockMode;
 
 struct LoopConfig {
   ClockMode clock = ClockMode::kLockstep;
