@@ -75,14 +75,7 @@ void write_stats_json(const std::string& path, const SimStats& s) {
   j += "    \"rx_io_errors\": " + std::to_string(f.rx_io_errors) + ",\n";
   j += "    \"outbox_overflow\": " + std::to_string(f.outbox_overflow) + "\n";
   j += "  },\n";
-  const io::BusCounters& b = s.bus;
-  j += "  \"bus\": {\"tx_frames\": " + std::to_string(b.tx_frames) +
-       ", \"tx_data_bytes\": " + std::to_string(b.tx_data_bytes) +
-       ", \"tx_failed\": " + std::to_string(b.tx_failed) +
-       ", \"rx_frames\": " + std::to_string(b.rx_frames) +
-       ", \"rx_filtered\": " + std::to_string(b.rx_filtered) +
-       ", \"rx_malformed\": " + std::to_string(b.rx_malformed) +
-       ", \"rx_error_frames\": " + std::to_string(b.rx_error_frames) + "},\n";
+  j += "  \"bus\": " + io::to_json(s.bus) + ",\n";
   j += "  \"axes\": [\n";
   for (size_t i = 0; i < s.axes.size(); ++i) {
     const AxisReport& a = s.axes[i];

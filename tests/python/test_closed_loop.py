@@ -189,8 +189,8 @@ def test_malformed_frames_and_garbage_are_counted_and_ignored(tmp_path, lcm_type
     assert m["ticks"] == 6000
     assert fw["drives"]["bad_frames"] >= 2          # wrong-DLC encoder and heartbeat frames
     # extended id and unknown command: dropped by the bus filter or ignored by the decoder
-    assert fw["drives"]["ignored_frames"] + fw["bus_counters"]["rx_filtered"] >= 2
-    assert fw["bus_counters"]["rx_malformed"] >= 1  # undecodable datagrams
+    assert fw["drives"]["ignored_frames"] + fw["bus"]["rx_filtered"] >= 2
+    assert fw["bus"]["rx_malformed"] >= 1  # undecodable datagrams
     assert fw["lcm"]["bad_messages"] >= 1
     assert m["avg_rmse_deg"] < PAPER_ASMC_AVG_RMSE_DEG
 

@@ -70,7 +70,7 @@ def bus_load(firmware_stats: dict, sim_stats: dict, seconds: float) -> dict:
     floor((34 + 8*dlc - 1)/4) bits per frame, approximated here as
     (33 + 8*dlc)/4 averaged over frames."""
     frames = bytes_ = 0
-    for bus in (firmware_stats.get("bus_counters", {}), sim_stats.get("bus", {})):
+    for bus in (firmware_stats.get("bus", {}), sim_stats.get("bus", {})):
         frames += int(bus.get("tx_frames", 0))
         bytes_ += int(bus.get("tx_data_bytes", 0))
     nominal_bits = 47 * frames + 8 * bytes_

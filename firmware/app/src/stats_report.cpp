@@ -24,7 +24,7 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
   std::fprintf(f, "{\n");
   std::fprintf(f, "  \"clock\": \"%s\",\n", lockstep ? "lockstep" : "realtime");
   std::fprintf(f, "  \"rate_hz\": %.6g,\n", r.options.loop.rate_hz);
-  std::fprintf(f, "  \"bus\": \"%s\",\n", r.options.bus.kind == io::BusKind::kUdp ? "udp" : "socketcan");
+  std::fprintf(f, "  \"bus_kind\": \"%s\",\n", r.options.bus.kind == io::BusKind::kUdp ? "udp" : "socketcan");
   std::fprintf(f, "  \"ticks\": %lld,\n", i(r.loop.ticks));
   std::fprintf(f, "  \"wall_s\": %.6f,\n", r.loop.wall_s);
   std::fprintf(f, "  \"realtime_factor\": %.6g,\n", r.loop.wall_s > 0 ? sim_s / r.loop.wall_s : 0.0);
@@ -54,11 +54,7 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
                u(d.encoder_frames), u(d.heartbeats), u(d.rejected_nonfinite),
                u(d.bad_frames), u(d.ignored_frames), u(d.error_frames),
                u(d.sync_frames), u(d.tx_failed));
-  std::fprintf(f, "  \"bus_counters\": {\"tx_frames\": %llu, \"tx_data_bytes\": %llu, "
-                  "\"tx_failed\": %llu, \"rx_frames\": %llu, \"rx_filtered\": %llu, "
-                  "\"rx_malformed\": %llu, \"rx_error_frames\": %llu},\n",
-               u(r.bus.tx_frames), u(r.bus.tx_data_bytes), u(r.bus.tx_failed), u(r.bus.rx_frames),
-               u(r.bus.rx_filtered), u(r.bus.rx_malformed), u(r.bus.rx_error_frames));
+  std::fprintf(f, "  \"bus\": %s,\n", io::to_json(r.bus).c_str());
   std::fprintf(f, "  \"lcm\": {\"status_published\": %llu, \"commands\": %llu, \"estops\": %llu, "
                   "\"bad_messages\": %llu, \"trace_records\": %llu}\n",
                u(r.publisher.status_published.load()), u(r.publisher.commands.load()),

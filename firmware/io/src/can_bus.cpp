@@ -4,6 +4,7 @@
 #include <arpa/inet.h>
 
 #include <stdexcept>
+#include <string>
 
 #include "socketcan_bus.hpp"
 #include "udp_can_bus.hpp"
@@ -62,6 +63,16 @@ BusConfig parse_bus_spec(const std::string& spec) {
     bad_spec(spec, kSpecGrammar);
   }
   return config;
+}
+
+std::string to_json(const BusCounters& c) {
+  return "{\"tx_frames\": " + std::to_string(c.tx_frames) +
+         ", \"tx_data_bytes\": " + std::to_string(c.tx_data_bytes) +
+         ", \"tx_failed\": " + std::to_string(c.tx_failed) +
+         ", \"rx_frames\": " + std::to_string(c.rx_frames) +
+         ", \"rx_filtered\": " + std::to_string(c.rx_filtered) +
+         ", \"rx_malformed\": " + std::to_string(c.rx_malformed) +
+         ", \"rx_error_frames\": " + std::to_string(c.rx_error_frames) + "}";
 }
 
 std::unique_ptr<CanBus> open_can_bus(const BusConfig& config) {

@@ -14,11 +14,13 @@
 
 #include "armloop/can/odrive_protocol.hpp"
 #include "armloop/io/can_bus.hpp"
+#include "can_frames.hpp"
 
 namespace armloop::app::testing {
 
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
+using armloop::testing::receive_within;
 
 // A multicast group of this process's own (239.P.P.P from the pid, below
 // 2^22) on a port no other suite uses, so parallel ctest processes, the
@@ -31,18 +33,6 @@ inline io::BusConfig private_bus_config() {
                  "." + std::to_string(pid & 0xFF);
   config.port = 43118;
   return config;
-}
-
-// Waits up to `timeout` for the next frame; false when none came.
-// Allocation-free, so the no-allocation test may use it inside its guard.
-inline bool receive_within(io::CanBus& bus, io::CanFrame& out, std::chrono::nanoseconds timeout) noexcept {
-  const auto deadline = Clock::now() + timeout;
-  for (;;) {
-    if (bus.receive(out) == io::ReceiveStatus::kFrame) return true;
-    const auto left = deadline - Clock::now();
-    if (left <= 0ns) return false;
-    bus.wait_readable(left);
-  }
 }
 
 struct BusPair {

@@ -10,12 +10,15 @@
 #include <string>
 
 #include "armloop/io/can_bus.hpp"
+#include "can_frames.hpp"
 #include "malloc_guard.hpp"
 
 namespace armloop::io {
 namespace {
 
 using namespace std::chrono_literals;
+using armloop::testing::receive_within;
+using armloop::testing::same;
 
 constexpr const char* kInterface = "vcan0";
 
@@ -26,21 +29,6 @@ CanFrame make_frame(uint32_t id, uint8_t dlc, bool extended = false) {
   f.is_extended = extended;
   for (uint8_t i = 0; i < dlc; ++i) f.data[i] = static_cast<uint8_t>(0xA0 + i);
   return f;
-}
-
-bool same(const CanFrame& a, const CanFrame& b) {
-  return a.id == b.id && a.dlc == b.dlc && a.is_extended == b.is_extended && a.is_remote == b.is_remote &&
-         a.is_error == b.is_error && a.data == b.data;
-}
-
-bool receive_within(CanBus& bus, CanFrame& out, std::chrono::milliseconds timeout = 1000ms) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  for (;;) {
-    if (bus.receive(out) == ReceiveStatus::kFrame) return true;
-    const auto left = deadline - std::chrono::steady_clock::now();
-    if (left <= 0ms) return false;
-    bus.wait_readable(left);
-  }
 }
 
 class SocketCanBusTest : public ::testing::Test {

@@ -14,6 +14,7 @@
 
 #include "armloop/io/can_bus.hpp"
 #include "armloop/io/udp_can_wire.hpp"
+#include "can_frames.hpp"
 #include "malloc_guard.hpp"
 #include "multicast_test_env.hpp"
 #include "python_can_datagrams.hpp"
@@ -22,31 +23,9 @@ namespace armloop::io {
 namespace {
 
 using namespace std::chrono_literals;
-
-CanFrame make_frame(uint32_t id, std::vector<uint8_t> data, bool extended = false) {
-  CanFrame f;
-  f.id = id;
-  f.is_extended = extended;
-  f.dlc = static_cast<uint8_t>(data.size());
-  std::copy(data.begin(), data.end(), f.data.begin());
-  return f;
-}
-
-bool same(const CanFrame& a, const CanFrame& b) {
-  return a.id == b.id && a.dlc == b.dlc && a.is_extended == b.is_extended && a.is_remote == b.is_remote &&
-         a.is_error == b.is_error && a.data == b.data;
-}
-
-// Waits up to `timeout` for the next frame; false when none came.
-bool receive_within(CanBus& bus, CanFrame& out, std::chrono::milliseconds timeout = 2000ms) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  for (;;) {
-    if (bus.receive(out) == ReceiveStatus::kFrame) return true;
-    const auto left = deadline - std::chrono::steady_clock::now();
-    if (left <= 0ms) return false;
-    bus.wait_readable(left);
-  }
-}
+using armloop::testing::make_frame;
+using armloop::testing::receive_within;
+using armloop::testing::same;
 
 // Nothing arrives within `quiet` (long enough for loopback delivery).
 bool stays_quiet(CanBus& bus, std::chrono::milliseconds quiet = 200ms) {

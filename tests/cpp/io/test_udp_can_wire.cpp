@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "armloop/io/udp_can_wire.hpp"
+#include "can_frames.hpp"
 #include "malloc_guard.hpp"
 #include "python_can_datagrams.hpp"
 
@@ -17,6 +18,7 @@ namespace armloop::io::udp_wire {
 namespace {
 
 using Bytes = std::vector<uint8_t>;
+using armloop::testing::make_frame;
 
 Bytes from_hex(const char* hex) {
   Bytes out;
@@ -24,15 +26,6 @@ Bytes from_hex(const char* hex) {
     out.push_back(static_cast<uint8_t>(std::stoi(std::string(hex + i, 2), nullptr, 16)));
   }
   return out;
-}
-
-CanFrame make_frame(uint32_t id, std::vector<uint8_t> data, bool extended = false) {
-  CanFrame f;
-  f.id = id;
-  f.is_extended = extended;
-  f.dlc = static_cast<uint8_t>(data.size());
-  std::copy(data.begin(), data.end(), f.data.begin());
-  return f;
 }
 
 void expect_same(const CanFrame& a, const CanFrame& b) {

@@ -144,6 +144,10 @@ BusConfig parse_bus_spec(const std::string& spec);
 // supported by protocol)".
 std::unique_ptr<CanBus> open_can_bus(const BusConfig& config);
 
+// The counters as one JSON object, for the binaries' stats files (set-up
+// and reporting code only: allocates).
+std::string to_json(const BusCounters& counters);
+
 // True when this kernel can create AF_CAN raw sockets; `why_not` gets the
 // reason when it cannot (used by tests to skip with a printed reason).
 bool socketcan_available(std::string* why_not);
