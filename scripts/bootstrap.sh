@@ -1,16 +1,15 @@
 #!/usr/bin/env bash
 # Idempotent set-up for a fresh Debian 12 machine (run as root, or with the
-# packages already present). Three layers, each skipped when already done:
+# packages already present). Two layers, each skipped when already done:
 #   1. apt packages (only the missing ones are installed)
 #   2. the project venv in .venv with the pinned Python dependencies
 #      (re-synced only when trainer/requirements.lock or pyproject changes)
-#   3. the CMake build tree (configure once; ninja makes rebuilds incremental)
-# Everything the user runs goes through ./armloop, which calls this first.
+# Everything the user runs goes through ./armloop, which calls this first;
+# the CMake build is the CLI's job (armloop/build.py), incremental with ninja.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${ARMLOOP_VENV:-$ROOT/.venv}"
-BUILD_PRESET="${ARMLOOP_PRESET:-release}"
 QUIET="${ARMLOOP_QUIET:-0}"
 
 say() { [ "$QUIET" = 1 ] || echo "[armloop setup] $*" >&2; }
@@ -67,24 +66,8 @@ ensure_venv() {
   echo "$want" >"$stamp"
 }
 
-ensure_build() {
-  local build_dir="$ROOT/build/$BUILD_PRESET"
-  if [ ! -f "$build_dir/build.ninja" ]; then
-    say "configuring CMake preset '$BUILD_PRESET'"
-    (cd "$ROOT" && cmake --preset "$BUILD_PRESET" -DARMLOOP_PYTHON="$VENV/bin/python" >/dev/null)
-  fi
-  say "building ($BUILD_PRESET)"
-  if ! (cd "$ROOT" && cmake --build --preset "$BUILD_PRESET" -- -j"$(nproc)" >"$build_dir/last-build.log" 2>&1); then
-    cat "$build_dir/last-build.log" >&2
-    echo "[armloop setup] build failed (log: $build_dir/last-build.log)" >&2
-    exit 1
-  fi
-}
-
-case "${1:-all}" in
+case "${1:-venv}" in
   apt) ensure_apt ;;
   venv) ensure_apt; ensure_venv ;;
-  build) ensure_build ;;
-  all) ensure_apt; ensure_venv; ensure_build ;;
-  *) echo "usage: bootstrap.sh [apt|venv|build|all]" >&2; exit 2 ;;
+  *) echo "usage: bootstrap.sh [apt|venv]" >&2; exit 2 ;;
 esac

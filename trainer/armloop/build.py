@@ -13,28 +13,23 @@ def ensure_built(preset: str = "release", quiet: bool = True) -> None:
     """Configures (once) and builds the CMake preset; raises SystemExit with
     the build log on failure."""
     build = paths.REPO_ROOT / "build" / preset
-    env = dict(os.environ)
     if not (build / "build.ninja").exists():
         print(f"[armloop] configuring and building {build} (the first build takes a few minutes)",
               file=sys.stderr, flush=True)
         _run(
             ["cmake", "--preset", preset, f"-DARMLOOP_PYTHON={sys.executable}"],
-            env,
             quiet,
             "configure",
         )
     _run(
         ["cmake", "--build", "--preset", preset, "--", f"-j{os.cpu_count() or 2}"],
-        env,
         quiet,
         "build",
     )
 
 
-def _run(cmd: list[str], env: dict, quiet: bool, what: str) -> None:
-    proc = subprocess.run(
-        cmd, cwd=paths.REPO_ROOT, env=env, capture_output=quiet, text=True
-    )
+def _run(cmd: list[str], quiet: bool, what: str) -> None:
+    proc = subprocess.run(cmd, cwd=paths.REPO_ROOT, capture_output=quiet, text=True)
     if proc.returncode != 0:
         if quiet:
             sys.stderr.write(proc.stdout[-20000:])

@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import subprocess
 import time
 from dataclasses import asdict, dataclass, field
@@ -92,10 +91,6 @@ class RunResult:
     firmware_rc: int
     sim_rc: int
     out_dir: Path
-
-    @property
-    def ok(self) -> bool:
-        return self.firmware_rc == 0 and self.sim_rc == 0
 
 
 class RunError(RuntimeError):
@@ -255,10 +250,3 @@ def run_closed_loop(cfg: RunConfig, check: bool = True) -> RunResult:
     if (cfg.out_dir / "trace.csv").exists():
         plots.tracking_error_figure(cfg.out_dir, cfg)
     return RunResult(cfg, m, fw_rc, sim_rc, cfg.out_dir)
-
-
-def unique_ports(seed: int | None = None) -> tuple[int, int]:
-    """A (CAN UDP port, LCM port) pair unlikely to collide with another run
-    on this machine, for tests that may overlap."""
-    base = 20000 + ((seed if seed is not None else os.getpid()) * 7) % 20000
-    return base, base + 1

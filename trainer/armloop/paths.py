@@ -8,7 +8,6 @@ from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DBC_PATH = REPO_ROOT / "firmware" / "can" / "odrive_cansimple.dbc"
-LCM_TYPES_DIR = REPO_ROOT / "lcm_types"
 
 
 def build_dir(preset: str | None = None) -> Path:
