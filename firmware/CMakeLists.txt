@@ -4,8 +4,12 @@
 #   core/  control core: models, ASMC, trajectories, safety (no OS, no I/O)
 #   app/   the fixed-rate loop, telemetry and LCM bridge, main()
 #   util/  set-up helpers shared by the binaries (flag parsing)
+#   nn/    C99 runtime of the learned inverse dynamics (LSTM/GRU, f32 and int8)
+#   learned/ the runtime's networks behind the core's InverseDynamicsNet, model registry
 add_subdirectory(util)
 add_subdirectory(io)
 add_subdirectory(can)
 add_subdirectory(core)
+add_subdirectory(nn)
+add_subdirectory(learned)
 add_subdirectory(app)

@@ -3,6 +3,7 @@
 add_library(firmware_app STATIC
   src/control_loop.cpp
   src/drive_bank.cpp
+  src/firmware_nets.cpp
   src/firmware_options.cpp
   src/publisher.cpp
   src/rt_setup.cpp
@@ -11,7 +12,7 @@ target_include_directories(firmware_app PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(firmware_app
-  PUBLIC armloop::core armloop::can_protocol armloop::io armloop::util Threads::Threads
+  PUBLIC armloop::core armloop::learned armloop::can_protocol armloop::io armloop::util Threads::Threads
   PRIVATE armloop::lcm_types lcm)
 armloop_target_warnings(firmware_app)
 armloop_export(firmware_app)

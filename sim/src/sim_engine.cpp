@@ -125,10 +125,17 @@ void SimEngine::run_lockstep(const std::atomic<bool>& stop) {
   const int64_t encoder_every = options_.steps_per_encoder();
   const int64_t heartbeat_every = options_.steps_per_heartbeat();
   io::CanFrame frame;
+  const int64_t start_ns = monotonic_ns();
+  const double wall_ns_per_step =
+      options_.max_speed > 0.0 ? kNsPerS * options_.control_dt() / options_.max_speed : 0.0;
   for (int64_t k = 0;; ++k) {
     if (k >= options_.max_steps()) {
       stats_.end_reason = EndReason::kDuration;
       return;
+    }
+    if (wall_ns_per_step > 0.0) {
+      const int64_t not_before_ns = start_ns + static_cast<int64_t>(wall_ns_per_step * static_cast<double>(k));
+      if (monotonic_ns() < not_before_ns) sleep_until_ns(not_before_ns);
     }
     const double t = arm_.time();
     apply_due_injections(t);

@@ -64,6 +64,7 @@ const char* SimOptions::usage() {
   --inject SPEC            repeatable: silence@T:J | nan@T:J[:COUNT] | axis-error@T:J | malformed@T
                            (T simulated s, J joint index 0/1)
   --idle-exit S            exit when no host frame arrived for S wall seconds; 0 = never   (5)
+  --max-speed X            lockstep: at most X simulated s per wall s; 0 = unlimited   (0)
   --help                   this text
 
 The run ends at --duration, when every axis was armed and the host has set
@@ -171,6 +172,10 @@ SimOptions SimOptions::parse(int argc, char** argv) {
   std::stable_sort(o.injections.begin(), o.injections.end(),
                    [](const Injection& a, const Injection& b) { return a.time_s < b.time_s; });
   o.idle_exit_s = flags.number("idle-exit", o.idle_exit_s);
+  o.max_speed = flags.number("max-speed", o.max_speed);
+  if (!(o.max_speed >= 0.0) || !std::isfinite(o.max_speed)) {
+    throw std::invalid_argument("--max-speed " + str(o.max_speed) + ": must be >= 0 (0 = unlimited)");
+  }
   if (!(o.idle_exit_s >= 0.0 && std::isfinite(o.idle_exit_s))) {
     throw std::invalid_argument("--idle-exit " + str(o.idle_exit_s) + ": must be >= 0 (0 = never)");
   }

@@ -23,6 +23,8 @@ target_include_directories(armloop_malloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DI
 add_subdirectory(io)
 add_subdirectory(can)
 add_subdirectory(core)
+add_subdirectory(nn)
+add_subdirectory(learned)
 if(ARMLOOP_BUILD_SIM)
   add_subdirectory(sim)
 endif()

@@ -38,6 +38,14 @@ LCM_GROUP = "239.255.76.67"
 LCM_PORT = 7667
 
 
+# --controller names the firmware knows (armloop_firmware --help): the
+# paper's ASMC (eq. 10), the learned nets alone (eq. 32) and with the ASMC's
+# sliding PI part (eq. 15, 33-34); none = zero torque.
+CONTROLLERS = ("asmc", "none", "lstm", "gru", "lstm+asmc", "gru+asmc")
+PRECISIONS = ("f32", "s8")           # which committed models the learned controllers run
+NN_INPUTS = ("measured", "desired")  # measured (q, dq) and qdd_r | the trajectory's (q_d, dq_d, qdd_d)
+
+
 def lcm_url(port: int = LCM_PORT) -> str:
     return f"udpm://{LCM_GROUP}:{port}?ttl=0"
 
@@ -48,7 +56,9 @@ class RunConfig:
 
     out_dir: Path
     arm: str = "twolink"
-    controller: str = "asmc"
+    controller: str = "asmc"             # one of CONTROLLERS
+    precision: str = "f32"               # f32 | s8, for the learned controllers
+    nn_input: str = "measured"           # measured | desired, what the net sees
     trajectory: str = "sines:1"          # sines:SEED or a CSV file
     duration_s: float = 10.0
     rate_hz: float = 1000.0
@@ -75,6 +85,16 @@ class RunConfig:
     # because a simulator on a host without real-time scheduling stalls for
     # milliseconds now and then, which a real drive would not.
     encoder_stale_ticks: int | None = None
+
+    def validate(self) -> None:
+        """Raises ValueError naming the field and the choices."""
+        if self.arm != "twolink":
+            raise ValueError(f"--arm: only 'twolink' exists so far, got {self.arm!r}")
+        for name, value, choices in (("controller", self.controller, CONTROLLERS),
+                                     ("precision", self.precision, PRECISIONS),
+                                     ("nn-input", self.nn_input, NN_INPUTS)):
+            if value not in choices:
+                raise ValueError(f"--{name}: expected one of {', '.join(choices)}; got {value!r}")
 
     def bus_spec(self) -> str:
         if self.bus == "udp":
@@ -158,6 +178,8 @@ def firmware_command(cfg: RunConfig) -> list[str]:
         *drive_train_flags(cfg),
         "--duration", str(cfg.duration_s),
         "--controller", cfg.controller,
+        "--precision", cfg.precision,
+        "--nn-input", cfg.nn_input,
         "--trajectory", cfg.trajectory,
         "--status-decimation", str(cfg.status_decimation),
         "--trace-csv", str(cfg.out_dir / "trace.csv"),
@@ -179,8 +201,7 @@ class ClosedLoop:
     outlives the run, whatever happens in between."""
 
     def __init__(self, cfg: RunConfig):
-        if cfg.arm != "twolink":
-            raise ValueError(f"--arm: only 'twolink' exists so far, got {cfg.arm!r}")
+        cfg.validate()
         self.cfg = cfg
         cfg.out_dir.mkdir(parents=True, exist_ok=True)
         self.sim: subprocess.Popen | None = None

@@ -84,6 +84,18 @@ def bus_load(firmware_stats: dict, sim_stats: dict, seconds: float) -> dict:
     }
 
 
+def _has(trace: np.ndarray, column: str) -> bool:
+    return trace.dtype.names is not None and column in trace.dtype.names
+
+
+def _nn_step_us(trace: np.ndarray) -> np.ndarray:
+    """Per-tick NN step time of the ticks on which a net ran (nn_us > 0)."""
+    if not _has(trace, "nn_us"):
+        return np.array([])
+    nn = trace["nn_us"]
+    return nn[nn > 0]
+
+
 def compute_run_metrics(out_dir: Path, cfg) -> dict:
     trace = load_csv(out_dir / "trace.csv")
     fw_stats = json.loads((out_dir / "firmware_stats.json").read_text())
@@ -100,6 +112,8 @@ def compute_run_metrics(out_dir: Path, cfg) -> dict:
 
     m: dict = {
         "controller": cfg.controller,
+        "precision": getattr(cfg, "precision", "f32"),
+        "nn_input": getattr(cfg, "nn_input", "measured"),
         "trajectory": cfg.trajectory,
         "disturbance_time_s": cfg.disturbance_time_s,
         "clock": cfg.clock,
@@ -118,6 +132,10 @@ def compute_run_metrics(out_dir: Path, cfg) -> dict:
         "tick_sections_us": {
             name: _percentiles(trace[f"{name}_us"]) for name in ("rx", "control", "tx")
         },
+        # The learned net's step (inside "control"), over the ticks it ran.
+        "nn_step_us": _percentiles(_nn_step_us(trace)),
+        "nn_fallback_ticks": int(np.count_nonzero(trace["nn_fallback"])) if _has(trace, "nn_fallback") else 0,
+        "warnings": int(fw_stats.get("warnings", 0)),
         "bus_load": bus["nominal"],
         "bus_frames": bus,
         "realtime_factor": fw_stats.get("realtime_factor"),

@@ -78,3 +78,35 @@ def figure7(runs: list[tuple[str, Path, float | None]], path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def figure8(runs: dict[bool, list[tuple[str, Path]]], t_dist: float, path: Path) -> Path:
+    """Tracking error of several controllers on one trajectory (cf. Patel et
+    al., Figure 8): row (a) without the disturbance, (b) with it from t_dist,
+    (c) the half second after t_dist. runs[disturbed] = [(label, run dir)]."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5))
+    for disturbed, row in ((False, 0), (True, 1)):
+        for i, (label, run_dir) in enumerate(runs[disturbed]):
+            trace = load_csv(run_dir / "trace.csv")
+            t = trace["t"]
+            err = tracking_errors_deg(trace)
+            for j in range(2):
+                axes[row, j].plot(t, err[:, j], f"C{i}", lw=0.8, label=label)
+                if disturbed:
+                    near = (t >= t_dist - 0.05) & (t <= t_dist + 0.5)
+                    axes[2, j].plot(t[near], err[near, j], f"C{i}", lw=1.0, label=label)
+    for j in range(2):
+        axes[0, j].set_title(f"(a) joint {j + 1}: tracking error, no disturbance")
+        axes[1, j].set_title(f"(b) joint {j + 1}: tracking error, d(t) from t = {t_dist:g} s")
+        axes[2, j].set_title(f"(c) joint {j + 1}: after the disturbance")
+        axes[2, j].set_xlabel("t (s)")
+        for row in range(3):
+            axes[row, j].set_ylabel("e (deg)")
+            axes[row, j].legend(fontsize=8, loc="upper right")
+        for row in (1, 2):
+            axes[row, j].axvline(t_dist, color="0.5", ls=":", lw=1)
+    fig.suptitle("ASMC vs LSTM + ASMC vs GRU + ASMC (cf. Patel et al., Figure 8)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

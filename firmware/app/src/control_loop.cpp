@@ -57,8 +57,15 @@ template <int N, class Model>
 void ControlLoop<N, Model>::control_and_send(int64_t tick_start_ns, int64_t rx_end_ns) noexcept {
   const OperatorRequest request = mailbox_.take();
   const JointFeedback<N>& feedback = drives_.feedback();
+  if (config_.nn_timer != nullptr) *config_.nn_timer = NetStepTimer{};
   control_step(params_, ws_, feedback, request, out_);
   const int64_t control_end_ns = monotonic_ns();
+  uint32_t nn_ns = 0;
+  if (config_.nn_timer != nullptr && config_.nn_timer->stepped) {
+    nn_ns = config_.nn_timer->step_ns;
+    stats_.nn_step.add(nn_ns);
+    stats_.nn_total_ns += nn_ns;
+  }
 
   // Last line of defence at the bus edge: the core guarantees finite torque,
   // but nothing non-finite may ever reach a drive whatever happens above.
@@ -80,12 +87,12 @@ void ControlLoop<N, Model>::control_and_send(int64_t tick_start_ns, int64_t rx_e
   const int64_t tx_end_ns = monotonic_ns();
   record(tick_start_ns, static_cast<uint32_t>(rx_end_ns - tick_start_ns),
          static_cast<uint32_t>(control_end_ns - rx_end_ns),
-         static_cast<uint32_t>(tx_end_ns - control_end_ns));
+         static_cast<uint32_t>(tx_end_ns - control_end_ns), nn_ns);
 }
 
 template <int N, class Model>
 void ControlLoop<N, Model>::record(int64_t tick_start_ns, uint32_t rx_ns, uint32_t control_ns,
-                                   uint32_t tx_ns) noexcept {
+                                   uint32_t tx_ns, uint32_t nn_ns) noexcept {
   TelemetryRecord<N> r;
   r.tick = tick_;
   r.monotonic_ns = tick_start_ns;
@@ -99,14 +106,18 @@ void ControlLoop<N, Model>::record(int64_t tick_start_ns, uint32_t rx_ns, uint32
     r.dq_desired[j] = out_.dq_desired(j);
     r.tau[j] = out_.tau(j);
     r.sliding[j] = out_.sliding(j);
+    r.tau_nn[j] = out_.tau_nn(j);
     if (out_.saturated[j]) r.saturated_mask = static_cast<uint8_t>(r.saturated_mask | (1u << j));
   }
   r.faults = out_.faults;
+  r.warnings = out_.warnings;
+  r.nn_fallback = out_.nn_fallback ? 1 : 0;
   r.mode = static_cast<int8_t>(out_.mode);
   r.controller = static_cast<int8_t>(out_.controller);
   r.rx_ns = rx_ns;
   r.control_ns = control_ns;
   r.tx_ns = tx_ns;
+  r.nn_ns = nn_ns;
   r.compute_ns = rx_ns + control_ns + tx_ns;
   r.deadline_misses = stats_.deadline_misses;
   const DriveCounters& dc = drives_.counters();

@@ -7,9 +7,48 @@
 #include "armloop/util/flags.hpp"
 
 namespace armloop::app {
+namespace {
+
+struct ControllerChoice {
+  const char* name;
+  ControllerKind kind;
+};
+constexpr ControllerChoice kControllers[] = {
+    {"none", ControllerKind::kNone},          {"asmc", ControllerKind::kAsmc},
+    {"lstm", ControllerKind::kLstm},          {"gru", ControllerKind::kGru},
+    {"lstm+asmc", ControllerKind::kLstmAsmc}, {"gru+asmc", ControllerKind::kGruAsmc},
+};
+
+}  // namespace
+
+ControllerKind parse_controller(const std::string& name) {
+  std::string choices;
+  for (const auto& c : kControllers) {
+    if (name == c.name) return c.kind;
+    choices += choices.empty() ? c.name : std::string(", ") + c.name;
+  }
+  throw std::invalid_argument("--controller: expected one of " + choices + "; got '" + name + "'");
+}
+
+const char* controller_name(ControllerKind kind) noexcept {
+  for (const auto& c : kControllers) {
+    if (c.kind == kind) return c.name;
+  }
+  return "unknown";
+}
+
+NetInput parse_nn_input(const std::string& name) {
+  if (name == "measured") return NetInput::kMeasuredReference;
+  if (name == "desired") return NetInput::kDesired;
+  throw std::invalid_argument("--nn-input: expected measured or desired, got '" + name + "'");
+}
+
+const char* nn_input_name(NetInput input) noexcept {
+  return input == NetInput::kDesired ? "desired" : "measured";
+}
 
 const char* FirmwareOptions::usage() {
-  return R"(armloop_firmware: fixed-rate ASMC control of the two-link arm over CAN.
+  return R"(armloop_firmware: fixed-rate control of the two-link arm over CAN (ASMC, learned nets).
 
   --bus SPEC              udp | udp://GROUP:PORT | socketcan://IFACE   (udp)
   --clock MODE            lockstep (ticks on the simulator's Sim_Sync) | realtime   (lockstep)
@@ -19,7 +58,12 @@ const char* FirmwareOptions::usage() {
   --gear A,B              motor turns per joint turn   (1,1)
   --direction A,B         +1/-1 per joint   (1,1)
   --zero-offset A,B       motor turns at joint angle 0   (0,0)
-  --controller NAME       asmc   (asmc)
+  --controller NAME       asmc | none | lstm | gru | lstm+asmc | gru+asmc   (asmc)
+                          lstm, gru: tau = tau_NN (eq. 32); +asmc: tau_NN - K S - Gamma int(S)
+                          (eq. 15); a non-finite or absurd net output runs the ASMC that tick
+  --precision P           f32 | s8: which committed models the learned controllers run   (f32)
+  --nn-input WHAT         measured: (q, dq) measured and the sliding qdd_r | desired:
+                          the trajectory's (q_d, dq_d, qdd_d)   (measured)
   --trajectory SPEC       sines:SEED or FILE.csv; repeatable, first is selected   (sines:1)
   --tau-max A,B           joint torque saturation, N m   (350,150)
   --encoder-stale-ticks N latch ENCODER_STALE beyond N ticks without a valid estimate   (3)
@@ -95,9 +139,9 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
   }
 
   o.controller = flags.text("controller", "asmc");
-  if (o.controller != "asmc") {
-    throw std::invalid_argument("--controller: only 'asmc' exists so far, got '" + o.controller + "'");
-  }
+  o.controller_kind = parse_controller(o.controller);
+  o.precision = learned::parse_precision(flags.text("precision", "f32"));
+  o.nn_input = parse_nn_input(flags.text("nn-input", "measured"));
   const auto trajectories = flags.all("trajectory");
   if (!trajectories.empty()) o.trajectories = trajectories;
   const Vec2 default_tau_max = twolink_default_tau_max();

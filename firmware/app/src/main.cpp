@@ -12,6 +12,7 @@
 
 #include "armloop/app/control_loop.hpp"
 #include "armloop/app/drive_bank.hpp"
+#include "armloop/app/firmware_nets.hpp"
 #include "armloop/app/firmware_options.hpp"
 #include "armloop/app/publisher.hpp"
 #include "armloop/app/rt_setup.hpp"
@@ -47,6 +48,8 @@ ControllerParams<kJoints, TwoLinkModel> make_params(const FirmwareOptions& o) {
   p.limits.heartbeat_timeout_ticks =
       static_cast<uint32_t>(std::ceil(o.heartbeat_timeout_s * o.loop.rate_hz));
   p.limits.tracking_error_limit_rad = o.tracking_limit_rad;
+  p.nn_torque_bound = 2.0 * p.limits.tau_max;  // why 2x: ControllerParams
+  p.nn_input = o.nn_input;
   return p;
 }
 
@@ -60,8 +63,14 @@ std::vector<std::unique_ptr<Trajectory<kJoints>>> make_trajectories(const Firmwa
 }
 
 int run(const FirmwareOptions& o) {
-  // Bad trajectory specs or files fail here, before any drive is armed.
+  // Bad trajectory specs or files and bad models fail here, before any
+  // drive is armed.
   make_trajectories(o, Vec2::Zero());
+  FirmwareNets nets(o.precision);
+  std::fprintf(stderr, "[firmware] controller %s; learned nets %s (%s, kernels: %s), input %s\n",
+               controller_name(o.controller_kind), nets.describe().c_str(),
+               nets.trained() ? "trained" : "UNTRAINED", armloop_nn_kernel_path(),
+               nn_input_name(o.nn_input));
 
   auto bus = io::open_can_bus(o.bus);
   bus->set_filters(drive_filters(o));
@@ -76,7 +85,7 @@ int run(const FirmwareOptions& o) {
   const auto params = make_params(o);
   auto workspace = std::make_unique<ControllerWorkspace<kJoints>>();
   init_workspace(*workspace, trajectory_ptrs.data(), static_cast<int>(trajectory_ptrs.size()),
-                 q_start);
+                 q_start, nets.nets(), o.controller_kind);
 
   OperatorMailbox mailbox;
   if (o.autostart) mailbox.post_start();
@@ -93,6 +102,7 @@ int run(const FirmwareOptions& o) {
 
   LoopConfig loop_config = o.loop;
   loop_config.stop_requested = &g_stop;
+  loop_config.nn_timer = nets.timer();
   ControlLoop<kJoints, TwoLinkModel> loop(loop_config, params, *workspace, drives, *bus, mailbox,
                                           telemetry);
   const LoopStats stats = loop.run(drives.take_sync_seen_during_setup());
@@ -100,8 +110,8 @@ int run(const FirmwareOptions& o) {
   drives.send_axis_state(can::AxisState::kIdle);
   publisher.stop();
 
-  StatsReport report{o, stats, *workspace, drives, bus->counters(),
-                     publisher.counters(), telemetry.dropped()};
+  StatsReport report{o, stats, *workspace, drives, bus->counters(), publisher.counters(),
+                     telemetry.dropped(), nets.describe(), nets.trained()};
   if (!o.stats_json.empty()) write_stats_json(o.stats_json, report);
   print_summary(stderr, report);
   if (stats.ended_by_timeout) {

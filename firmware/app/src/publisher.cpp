@@ -10,6 +10,7 @@
 
 #include "armloop/core/controller.hpp"
 #include "armloop/core/faults.hpp"
+#include "armloop/core/warnings.hpp"
 #include "armloop_msgs/arm_status_t.hpp"
 #include "armloop_msgs/estop_t.hpp"
 #include "armloop_msgs/operator_command_t.hpp"
@@ -33,6 +34,11 @@ static_assert(Status::MODE_TRACK == static_cast<int8_t>(LoopMode::kTrack));
 static_assert(Status::MODE_FAULT == static_cast<int8_t>(LoopMode::kFault));
 static_assert(Status::CONTROLLER_NONE == static_cast<int8_t>(ControllerKind::kNone));
 static_assert(Status::CONTROLLER_ASMC == static_cast<int8_t>(ControllerKind::kAsmc));
+static_assert(Status::CONTROLLER_LSTM == static_cast<int8_t>(ControllerKind::kLstm));
+static_assert(Status::CONTROLLER_GRU == static_cast<int8_t>(ControllerKind::kGru));
+static_assert(Status::CONTROLLER_LSTM_ASMC == static_cast<int8_t>(ControllerKind::kLstmAsmc));
+static_assert(Status::CONTROLLER_GRU_ASMC == static_cast<int8_t>(ControllerKind::kGruAsmc));
+static_assert(Status::WARN_NN_FALLBACK == warning::kNnFallback);
 
 namespace {
 
@@ -79,12 +85,13 @@ Publisher<N>::Publisher(const PublisherConfig& config, SpscQueue<TelemetryRecord
                                "': " + std::strerror(errno));
     }
     std::fputs("tick,sync_step,t", trace_);
-    const char* vectors[] = {"q", "dq", "qd", "dqd", "tau", "s"};
+    // Units: rad, rad/s, N m (tau: sent; tau_nn: the net's output), us.
+    const char* vectors[] = {"q", "dq", "qd", "dqd", "tau", "s", "tau_nn"};
     for (const char* v : vectors) {
       for (int j = 1; j <= N; ++j) std::fprintf(trace_, ",%s%d", v, j);
     }
-    std::fputs(",faults,mode,controller,saturated,rx_us,control_us,tx_us,compute_us,"
-               "deadline_misses,rx_bad\n",
+    std::fputs(",faults,warnings,nn_fallback,mode,controller,saturated,rx_us,control_us,nn_us,"
+               "tx_us,compute_us,deadline_misses,rx_bad\n",
                trace_);
   }
   realtime_minus_monotonic_ns_ = clock_ns(CLOCK_REALTIME) - clock_ns(CLOCK_MONOTONIC);
@@ -133,13 +140,13 @@ void Publisher<N>::drain() {
 template <int N>
 void Publisher<N>::write_trace(const TelemetryRecord<N>& r) {
   std::fprintf(trace_, "%lld,%u,%.6f", static_cast<long long>(r.tick), r.sync_step, r.t_s);
-  for (const auto* v : {&r.q, &r.dq, &r.q_desired, &r.dq_desired, &r.tau, &r.sliding}) {
+  for (const auto* v : {&r.q, &r.dq, &r.q_desired, &r.dq_desired, &r.tau, &r.sliding, &r.tau_nn}) {
     for (int j = 0; j < N; ++j) std::fprintf(trace_, ",%.9g", (*v)[j]);
   }
-  std::fprintf(trace_, ",%u,%d,%d,%u,%.3f,%.3f,%.3f,%.3f,%lld,%llu\n", r.faults, r.mode,
-               r.controller, r.saturated_mask, r.rx_ns * 1e-3, r.control_ns * 1e-3,
-               r.tx_ns * 1e-3, r.compute_ns * 1e-3, static_cast<long long>(r.deadline_misses),
-               static_cast<unsigned long long>(r.rx_bad));
+  std::fprintf(trace_, ",%u,%u,%u,%d,%d,%u,%.3f,%.3f,%.3f,%.3f,%.3f,%lld,%llu\n", r.faults,
+               r.warnings, r.nn_fallback, r.mode, r.controller, r.saturated_mask, r.rx_ns * 1e-3,
+               r.control_ns * 1e-3, r.nn_ns * 1e-3, r.tx_ns * 1e-3, r.compute_ns * 1e-3,
+               static_cast<long long>(r.deadline_misses), static_cast<unsigned long long>(r.rx_bad));
   counters_.records_written.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -156,9 +163,11 @@ void Publisher<N>::publish_status(const TelemetryRecord<N>& r) {
   msg.dq_desired = to_vector(r.dq_desired);
   msg.tau_command = to_vector(r.tau);
   msg.sliding = to_vector(r.sliding);
+  msg.tau_nn = to_vector(r.tau_nn);
   msg.mode = r.mode;
   msg.controller = r.controller;
   msg.faults = static_cast<int32_t>(r.faults);
+  msg.warnings = static_cast<int32_t>(r.warnings);
   msg.tick_compute_us = static_cast<float>(r.compute_ns * 1e-3);
   msg.deadline_misses = r.deadline_misses;
   msg.rx_malformed = static_cast<int64_t>(r.rx_bad);

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "armloop_nn/armloop_nn.h"
+
 namespace armloop::app {
 
 namespace {
@@ -34,6 +36,21 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
   std::fprintf(f, "  \"max_compute_ns\": %lld,\n", i(r.loop.max_compute_ns));
   std::fprintf(f, "  \"output_guard_trips\": %llu,\n", u(r.loop.output_guard_trips));
   std::fprintf(f, "  \"faults\": %u,\n", r.workspace.faults);
+  std::fprintf(f, "  \"warnings\": %u,\n", r.workspace.warnings);
+  std::fprintf(f, "  \"controller\": \"%s\",\n", controller_name(r.workspace.controller));
+  // The learned nets: what was offered and how long their steps took
+  // (ticks on which a net stepped; per-tick values are the trace's nn_us).
+  const DurationHistogram& nn = r.loop.nn_step;
+  const double mean_nn_ns =
+      nn.count() > 0 ? static_cast<double>(r.loop.nn_total_ns) / static_cast<double>(nn.count()) : 0.0;
+  std::fprintf(f, "  \"nn\": {\"models\": \"%s\", \"models_trained\": %s, \"precision\": \"%s\", "
+                  "\"input\": \"%s\", \"kernel_path\": \"%s\", \"steps\": %lld, \"mean_step_ns\": %.1f, "
+                  "\"p50_step_ns\": %.0f, \"p99_step_ns\": %.0f, \"max_step_ns\": %u, "
+                  "\"fallback_ticks\": %lld},\n",
+               r.nn_models.c_str(), r.nn_models_trained ? "true" : "false",
+               learned::to_string(r.options.precision), nn_input_name(r.options.nn_input),
+               armloop_nn_kernel_path(), i(nn.count()), mean_nn_ns, nn.quantile_ns(0.5),
+               nn.quantile_ns(0.99), nn.max_ns(), i(r.workspace.nn_fallback_ticks));
   std::fprintf(f, "  \"final_mode\": %d,\n", static_cast<int>(r.workspace.mode));
   std::fprintf(f, "  \"rejected_starts\": %lld,\n", i(r.workspace.rejected_starts));
   std::fprintf(f, "  \"telemetry_dropped\": %llu,\n", u(r.telemetry_dropped));
@@ -74,6 +91,13 @@ void print_summary(std::FILE* out, const StatsReport& r) {
                i(r.loop.deadline_misses), static_cast<double>(r.loop.max_compute_ns) * 1e-3,
                r.workspace.faults, u(r.bus.rx_malformed + d.bad_frames),
                u(r.telemetry_dropped));
+  const DurationHistogram& nn = r.loop.nn_step;
+  if (nn.count() > 0 || r.workspace.warnings != 0) {
+    std::fprintf(out, "[firmware] %lld net steps, p50 %.2f us, p99 %.2f us, max %.1f us; %lld fallback ticks, "
+                      "warnings 0x%X\n",
+                 i(nn.count()), 1e-3 * nn.quantile_ns(0.5), 1e-3 * nn.quantile_ns(0.99), 1e-3 * nn.max_ns(),
+                 i(r.workspace.nn_fallback_ticks), r.workspace.warnings);
+  }
 }
 
 }  // namespace armloop::app

@@ -17,6 +17,7 @@ ControllerParams<2, TwoLinkModel> twolink_default_params(double rate_hz) {
                                            {},
                                            1.0 / rate_hz};
   params.limits.tau_max = twolink_default_tau_max();
+  params.nn_torque_bound = 2.0 * params.limits.tau_max;  // why 2x: ControllerParams
   params.limits.heartbeat_timeout_ticks =
       static_cast<uint32_t>(std::ceil(kHeartbeatTimeoutS * rate_hz));
   return params;

@@ -16,6 +16,14 @@ armloop_add_gtest(test_app_drive_bank
   SOURCES test_drive_bank_feedback.cpp test_drive_bank_commands.cpp test_drive_bank_arm.cpp
   LIBS armloop::firmware_app Threads::Threads)
 
+armloop_add_gtest(test_app_firmware_nets
+  SOURCES test_firmware_nets.cpp
+  LIBS armloop::firmware_app)
+
+armloop_add_gtest(test_app_duration_histogram
+  SOURCES test_duration_histogram.cpp
+  LIBS armloop::firmware_app armloop_malloc_guard)
+
 armloop_add_gtest(test_app_control_loop
   SOURCES test_control_loop_run.cpp
   LIBS armloop::firmware_app Threads::Threads)

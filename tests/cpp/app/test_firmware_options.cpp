@@ -5,6 +5,7 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "argv.hpp"
@@ -38,6 +39,9 @@ TEST(FirmwareOptions, Defaults) {
     EXPECT_EQ(o.drives[j].mapping.zero_offset_rev, 0.0);
   }
   EXPECT_EQ(o.controller, "asmc");
+  EXPECT_EQ(o.controller_kind, ControllerKind::kAsmc);
+  EXPECT_EQ(o.precision, learned::Precision::kF32);
+  EXPECT_EQ(o.nn_input, NetInput::kMeasuredReference);
   EXPECT_EQ(o.trajectories, (std::vector<std::string>{"sines:1"}));
   EXPECT_EQ(o.tau_max[0], 350.0);
   EXPECT_EQ(o.tau_max[1], 150.0);
@@ -75,7 +79,9 @@ TEST(FirmwareOptions, EveryFlagReachesItsField) {
                                    "--gear", "20,7.5",
                                    "--direction", "-1,1",
                                    "--zero-offset", "0.25,-3",
-                                   "--controller", "asmc",
+                                   "--controller", "gru+asmc",
+                                   "--precision", "s8",
+                                   "--nn-input", "desired",
                                    "--trajectory", "sines:4",
                                    "--trajectory", "path.csv",
                                    "--tau-max", "100,40",
@@ -108,6 +114,10 @@ TEST(FirmwareOptions, EveryFlagReachesItsField) {
   EXPECT_EQ(o.drives[1].mapping.direction, 1);
   EXPECT_EQ(o.drives[0].mapping.zero_offset_rev, 0.25);
   EXPECT_EQ(o.drives[1].mapping.zero_offset_rev, -3.0);
+  EXPECT_EQ(o.controller, "gru+asmc");
+  EXPECT_EQ(o.controller_kind, ControllerKind::kGruAsmc);
+  EXPECT_EQ(o.precision, learned::Precision::kS8);
+  EXPECT_EQ(o.nn_input, NetInput::kDesired);
   EXPECT_EQ(o.trajectories, (std::vector<std::string>{"sines:4", "path.csv"}));
   EXPECT_EQ(o.tau_max[0], 100.0);
   EXPECT_EQ(o.tau_max[1], 40.0);
@@ -127,6 +137,20 @@ TEST(FirmwareOptions, EveryFlagReachesItsField) {
   EXPECT_EQ(o.cpu, 1);
 }
 
+TEST(FirmwareOptions, EveryControllerNameMapsToItsKindAndBack) {
+  const std::pair<const char*, ControllerKind> names[] = {
+      {"none", ControllerKind::kNone},          {"asmc", ControllerKind::kAsmc},
+      {"lstm", ControllerKind::kLstm},          {"gru", ControllerKind::kGru},
+      {"lstm+asmc", ControllerKind::kLstmAsmc}, {"gru+asmc", ControllerKind::kGruAsmc}};
+  for (const auto& [name, kind] : names) {
+    EXPECT_EQ(parse({"--controller", name}).controller_kind, kind) << name;
+    EXPECT_STREQ(controller_name(kind), name);
+  }
+  EXPECT_EQ(parse({"--nn-input", "measured"}).nn_input, NetInput::kMeasuredReference);
+  EXPECT_STREQ(nn_input_name(NetInput::kDesired), "desired");
+  EXPECT_EQ(parse({"--precision", "f32"}).precision, learned::Precision::kF32);
+}
+
 TEST(FirmwareOptions, SocketCanBus) {
   const FirmwareOptions o = parse({"--bus", "socketcan://vcan3"});
   EXPECT_EQ(o.bus.kind, io::BusKind::kSocketCan);
@@ -136,7 +160,7 @@ TEST(FirmwareOptions, SocketCanBus) {
 TEST(FirmwareOptions, UsageListsEveryFlag) {
   const std::string usage = FirmwareOptions::usage();
   for (const char* flag : {"--bus", "--clock", "--rate", "--duration", "--nodes", "--gear", "--direction",
-                           "--zero-offset", "--controller", "--trajectory", "--tau-max", "--encoder-stale-ticks",
+                           "--zero-offset", "--controller", "--precision", "--nn-input", "--trajectory", "--tau-max", "--encoder-stale-ticks",
                            "--heartbeat-timeout", "--tracking-limit", "--no-autostart", "--arm-timeout",
                            "--lcm-url", "--status-decimation", "--trace-csv", "--stats-json",
                            "--telemetry-capacity", "--sched-fifo", "--mlockall", "--cpu", "--lockstep-timeout"}) {
@@ -210,6 +234,12 @@ INSTANTIATE_TEST_SUITE_P(
         BadCommandLine{{"--status-decimation", "-1"}, "--status-decimation"},
         BadCommandLine{{"--controller", "pid"}, "--controller"},
         BadCommandLine{{"--controller", "pid"}, "'pid'"},
+        BadCommandLine{{"--controller", "pid"}, "lstm+asmc"},
+        BadCommandLine{{"--controller", "LSTM"}, "--controller"},
+        BadCommandLine{{"--precision", "f16"}, "--precision"},
+        BadCommandLine{{"--precision", "f16"}, "'f16'"},
+        BadCommandLine{{"--nn-input", "truth"}, "--nn-input"},
+        BadCommandLine{{"--nn-input", "truth"}, "'truth'"},
         BadCommandLine{{"--encoder-stale-ticks", "0"}, "--encoder-stale-ticks"},
         BadCommandLine{{"--encoder-stale-ticks", "2.5"}, "--encoder-stale-ticks"},
         BadCommandLine{{"--telemetry-capacity", "-1"}, "--telemetry-capacity"},

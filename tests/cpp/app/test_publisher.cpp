@@ -46,13 +46,17 @@ TelemetryRecord<2> record(int64_t tick) {
   r.dq_desired = {-0.7, 0.8};
   r.tau = {12.5 * k, -3.25};
   r.sliding = {1e-3, -2e-3 * k};
+  r.tau_nn = {20.25 + k, -7.5};
   r.faults = 0x41;
+  r.warnings = 1;
+  r.nn_fallback = 1;
   r.mode = 2;
   r.controller = 1;
   r.saturated_mask = 2;
   r.rx_ns = 1500;
   r.control_ns = 2500;
   r.tx_ns = 500;
+  r.nn_ns = 2000;
   r.compute_ns = 4500;
   r.deadline_misses = 3 + tick;
   r.rx_bad = 7;
@@ -137,8 +141,9 @@ TEST_F(PublisherTest, TraceCsvHasTheHeaderAndOneRowPerRecord) {
   std::string header;
   ASSERT_TRUE(std::getline(in, header));
   EXPECT_EQ(header,
-            "tick,sync_step,t,q1,q2,dq1,dq2,qd1,qd2,dqd1,dqd2,tau1,tau2,s1,s2,faults,mode,controller,"
-            "saturated,rx_us,control_us,tx_us,compute_us,deadline_misses,rx_bad");
+            "tick,sync_step,t,q1,q2,dq1,dq2,qd1,qd2,dqd1,dqd2,tau1,tau2,s1,s2,tau_nn1,tau_nn2,faults,"
+            "warnings,nn_fallback,mode,controller,saturated,rx_us,control_us,nn_us,tx_us,compute_us,"
+            "deadline_misses,rx_bad");
   const size_t columns = split(header).size();
   std::vector<std::vector<std::string>> rows;
   for (std::string line; std::getline(in, line);) rows.push_back(split(line));
@@ -152,8 +157,8 @@ TEST_F(PublisherTest, TraceCsvHasTheHeaderAndOneRowPerRecord) {
     EXPECT_EQ(num(0), r.tick);
     EXPECT_EQ(num(1), r.sync_step);
     EXPECT_NEAR(num(2), r.t_s, 1e-6);
-    const std::array<const std::array<double, 2>*, 6> vectors = {&r.q, &r.dq, &r.q_desired,
-                                                                  &r.dq_desired, &r.tau, &r.sliding};
+    const std::array<const std::array<double, 2>*, 7> vectors = {&r.q,   &r.dq,      &r.q_desired, &r.dq_desired,
+                                                                  &r.tau, &r.sliding, &r.tau_nn};
     for (size_t v = 0; v < vectors.size(); ++v) {
       for (int j = 0; j < 2; ++j) {
         const double expected = (*vectors[v])[j];
@@ -161,16 +166,19 @@ TEST_F(PublisherTest, TraceCsvHasTheHeaderAndOneRowPerRecord) {
             << "row " << k << " column " << 3 + 2 * v + j;
       }
     }
-    EXPECT_EQ(num(15), r.faults);
-    EXPECT_EQ(num(16), r.mode);
-    EXPECT_EQ(num(17), r.controller);
-    EXPECT_EQ(num(18), r.saturated_mask);
-    EXPECT_DOUBLE_EQ(num(19), 1.5) << "rx in microseconds";
-    EXPECT_DOUBLE_EQ(num(20), 2.5);
-    EXPECT_DOUBLE_EQ(num(21), 0.5);
-    EXPECT_DOUBLE_EQ(num(22), 4.5);
-    EXPECT_EQ(num(23), r.deadline_misses);
-    EXPECT_EQ(num(24), r.rx_bad);
+    EXPECT_EQ(num(17), r.faults);
+    EXPECT_EQ(num(18), r.warnings);
+    EXPECT_EQ(num(19), r.nn_fallback);
+    EXPECT_EQ(num(20), r.mode);
+    EXPECT_EQ(num(21), r.controller);
+    EXPECT_EQ(num(22), r.saturated_mask);
+    EXPECT_DOUBLE_EQ(num(23), 1.5) << "rx in microseconds";
+    EXPECT_DOUBLE_EQ(num(24), 2.5);
+    EXPECT_DOUBLE_EQ(num(25), 2.0) << "nn in microseconds";
+    EXPECT_DOUBLE_EQ(num(26), 0.5);
+    EXPECT_DOUBLE_EQ(num(27), 4.5);
+    EXPECT_EQ(num(28), r.deadline_misses);
+    EXPECT_EQ(num(29), r.rx_bad);
   }
 }
 
@@ -216,10 +224,13 @@ TEST_F(PublisherTest, StatusIsPublishedEveryNthTickAndDecodes) {
       EXPECT_EQ(m.dq_desired[j], r.dq_desired[j]);
       EXPECT_EQ(m.tau_command[j], r.tau[j]);
       EXPECT_EQ(m.sliding[j], r.sliding[j]);
+      ASSERT_EQ(m.tau_nn.size(), 2u);
+      EXPECT_EQ(m.tau_nn[j], r.tau_nn[j]);
     }
     EXPECT_EQ(m.mode, r.mode);
     EXPECT_EQ(m.controller, r.controller);
     EXPECT_EQ(m.faults, static_cast<int32_t>(r.faults));
+    EXPECT_EQ(m.warnings, static_cast<int32_t>(r.warnings));
     EXPECT_FLOAT_EQ(m.tick_compute_us, 4.5f);
     EXPECT_EQ(m.deadline_misses, r.deadline_misses);
     EXPECT_EQ(m.rx_malformed, static_cast<int64_t>(r.rx_bad));

@@ -6,17 +6,21 @@
 //
 // The played drives follow the loop's previous reference exactly, so the
 // loop stays in MODE_TRACK with no fault: the guard covers the full
-// tracking path, not the cheap zero-torque fault path.
+// tracking path, not the cheap zero-torque fault path. It runs once per
+// controller: the ASMC, and the learned ones over the committed models
+// (FirmwareNets: the NN runtime behind TimedNets, as main() builds them).
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "app_test_bus.hpp"
 #include "armloop/app/control_loop.hpp"
 #include "armloop/app/drive_bank.hpp"
+#include "armloop/app/firmware_nets.hpp"
 #include "armloop/app/operator_mailbox.hpp"
 #include "armloop/app/rt_clock.hpp"
 #include "armloop/app/spsc_queue.hpp"
@@ -47,8 +51,17 @@ struct Tally {
   int sync_step_mismatches = 0;
 };
 
-TEST(AppTickNoAllocation, TwoThousandBusDrivenTicksAllocateNothing) {
+struct TickCase {
+  const char* name;
+  ControllerKind controller;
+  learned::Precision precision;
+};
+
+class AppTickNoAllocation : public ::testing::TestWithParam<TickCase> {};
+
+TEST_P(AppTickNoAllocation, TwoThousandBusDrivenTicksAllocateNothing) {
   ARMLOOP_APP_BUS_OR_SKIP(buses);
+  FirmwareNets nets(GetParam().precision);
   const auto configs = testing::test_drive_configs();
   DriveBank<2> bank(*buses.firmware, configs);
   testing::LockstepDrives drives(*buses.drives, configs);
@@ -58,12 +71,15 @@ TEST(AppTickNoAllocation, TwoThousandBusDrivenTicksAllocateNothing) {
   const Trajectory<2>* trajectories[] = {&trajectory};
   const auto params = twolink_default_params(1000.0);
   auto workspace = std::make_unique<ControllerWorkspace<2>>();
-  init_workspace(*workspace, trajectories, 1, q_start);
+  init_workspace(*workspace, trajectories, 1, q_start, nets.nets(), GetParam().controller);
   OperatorMailbox mailbox;
   mailbox.post_start();
   SpscQueue<TelemetryRecord<2>> telemetry(8);
-  ControlLoop<2, TwoLinkModel> loop(LoopConfig{}, params, *workspace, bank, *buses.firmware, mailbox,
+  LoopConfig config;
+  config.nn_timer = nets.timer();
+  ControlLoop<2, TwoLinkModel> loop(config, params, *workspace, bank, *buses.firmware, mailbox,
                                     telemetry);
+  int64_t nn_ticks = 0;
 
   Vec2 q = q_start, dq = Vec2::Zero();
   auto tick = [&](uint32_t step, Tally& t) noexcept {
@@ -84,6 +100,7 @@ TEST(AppTickNoAllocation, TwoThousandBusDrivenTicksAllocateNothing) {
     while (telemetry.pop(r)) {
       latest = r;
       ++popped;
+      if (r.nn_ns > 0) ++nn_ticks;
     }
     t.records += popped;
     if (popped != 1) ++t.ticks_without_one_record;
@@ -128,9 +145,21 @@ TEST(AppTickNoAllocation, TwoThousandBusDrivenTicksAllocateNothing) {
   EXPECT_GT((q - q_start).cwiseAbs().maxCoeff(), 0.01);
   EXPECT_EQ(bank.counters().bad_frames, 0u);
   EXPECT_EQ(bank.counters().sync_frames, kWarmUp + kMeasured);
+  EXPECT_EQ(workspace->controller, GetParam().controller);
+  EXPECT_EQ(workspace->nn_fallback_ticks, 0);
+  EXPECT_EQ(nn_ticks, uses_net(GetParam().controller) ? kWarmUp + kMeasured : 0u)
+      << "a timed net step on every tick of a learned controller";
 }
 
-TEST(AppTickNoAllocation, GuardSeesAllocationsInThisBinary) {
+INSTANTIATE_TEST_SUITE_P(
+    Controllers, AppTickNoAllocation,
+    ::testing::Values(TickCase{"Asmc", ControllerKind::kAsmc, learned::Precision::kF32},
+                      TickCase{"LstmAsmcF32", ControllerKind::kLstmAsmc, learned::Precision::kF32},
+                      TickCase{"GruAsmcS8", ControllerKind::kGruAsmc, learned::Precision::kS8},
+                      TickCase{"LstmS8", ControllerKind::kLstm, learned::Precision::kS8}),
+    [](const ::testing::TestParamInfo<TickCase>& param_info) { return std::string(param_info.param.name); });
+
+TEST(AppTickNoAllocationGuard, GuardSeesAllocationsInThisBinary) {
   // The witness works here: replaced allocation functions are linked in.
   armloop::testing::MallocGuard guard;
   auto p = std::make_unique<TelemetryRecord<2>>();

@@ -9,6 +9,9 @@ armloop_add_gtest(test_core_trajectory
 armloop_add_gtest(test_core_control_step
   SOURCES test_control_step.cpp
   LIBS armloop::core)
+armloop_add_gtest(test_core_learned_controllers
+  SOURCES test_learned_controllers.cpp
+  LIBS armloop::core)
 armloop_add_gtest(test_core_closed_loop
   SOURCES test_closed_loop.cpp
   LIBS armloop::core)

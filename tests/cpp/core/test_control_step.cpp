@@ -394,12 +394,15 @@ TEST_F(ControlStepTest, SelectionAndControllerRequestsAreValidated) {
   EXPECT_EQ(ws.selected_trajectory, 0);
   EXPECT_EQ(ws.rejected_requests, 3);
   OperatorRequest bad_controller;
-  bad_controller.set_controller = 5;
+  bad_controller.set_controller = 6;  // no such controller
   tick(bad_controller);
   EXPECT_EQ(ws.controller, ControllerKind::kAsmc);
   EXPECT_EQ(ws.rejected_requests, 4);
+  tick(controller(ControllerKind::kGruAsmc));  // exists, but this workspace has no nets
+  EXPECT_EQ(ws.controller, ControllerKind::kAsmc);
+  EXPECT_EQ(ws.rejected_requests, 5);
   tick(controller(ControllerKind::kAsmc));  // already active: accepted, nothing changes
-  EXPECT_EQ(ws.rejected_requests, 4);
+  EXPECT_EQ(ws.rejected_requests, 5);
 }
 
 TEST(InitWorkspace, RejectsBadInput) {

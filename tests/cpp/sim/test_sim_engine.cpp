@@ -346,7 +346,9 @@ TEST(SimEngine, RealtimeWatchdogDisarmsASilentHost) {
   EngineThread engine(o, *buses.sim);
   TestHost host(*buses.host, o);
   host.arm();
-  host.listen(std::chrono::milliseconds(400));  // armed, but no torque ever comes
+  // armed, but no torque ever comes; listen well past the run (0.3 s): on a
+  // loaded host the last heartbeats arrive late
+  host.listen(std::chrono::milliseconds(1000));
   const SimStats stats = engine.join();
   EXPECT_EQ(stats.end_reason, EndReason::kDuration);  // tripped drives do not end the run
   // Both trip once more than 0.1 simulated s passed since arming (t = 0). A

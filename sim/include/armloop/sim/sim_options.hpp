@@ -37,6 +37,10 @@ struct SimOptions {
   double encoder_rate_hz = 1000.0;  // parse() defaults it to rate_hz
   // Wall seconds without a host frame before giving up; 0: wait forever.
   double idle_exit_s = 5.0;
+  // Lockstep only: at most this many simulated seconds per wall second
+  // (0 = as fast as the host closes the loop). A bus logger written in
+  // Python keeps up with ~2x real time, not with the ~18x of a free run.
+  double max_speed = 0.0;
   std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   int truth_decimation = 10;  // publish ARMLOOP_SIM_TRUTH every N steps; 0: never
   std::string truth_csv_path;  // empty: none

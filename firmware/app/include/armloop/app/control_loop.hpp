@@ -19,9 +19,11 @@
 #include <cstdint>
 
 #include "armloop/app/drive_bank.hpp"
+#include "armloop/app/duration_histogram.hpp"
 #include "armloop/app/operator_mailbox.hpp"
 #include "armloop/app/spsc_queue.hpp"
 #include "armloop/app/telemetry.hpp"
+#include "armloop/app/timed_net.hpp"
 #include "armloop/core/controller.hpp"
 #include "armloop/io/can_bus.hpp"
 #include "armloop/util/clock_mode.hpp"
@@ -37,6 +39,8 @@ struct LoopConfig {
   double lockstep_timeout_s = 2.0;    // no Sim_Sync for this long: the sim is gone
   // Set asynchronously (SIGINT/SIGTERM) to end the run early; read once per tick.
   const volatile std::sig_atomic_t* stop_requested = nullptr;
+  // Written by the TimedNet wrappers of the workspace's nets; null: no nets.
+  NetStepTimer* nn_timer = nullptr;
 };
 
 struct LoopStats {
@@ -45,6 +49,10 @@ struct LoopStats {
   int64_t lockstep_timeouts = 0;
   uint64_t output_guard_trips = 0;    // non-finite torque caught at the bus edge
   int64_t max_compute_ns = 0;
+  // The learned net's step time over the ticks on which one stepped
+  // (count, max and quantiles; nn_total_ns for the mean).
+  DurationHistogram nn_step;
+  int64_t nn_total_ns = 0;
   double wall_s = 0.0;
   bool ended_by_timeout = false;
   bool ended_by_signal = false;
@@ -74,7 +82,8 @@ class ControlLoop {
  private:
   LoopStats run_realtime();
   LoopStats run_lockstep(bool first_sync_pending);
-  void record(int64_t tick_start_ns, uint32_t rx_ns, uint32_t control_ns, uint32_t tx_ns) noexcept;
+  void record(int64_t tick_start_ns, uint32_t rx_ns, uint32_t control_ns, uint32_t tx_ns,
+              uint32_t nn_ns) noexcept;
   bool stop_requested() noexcept {
     if (config_.stop_requested == nullptr || *config_.stop_requested == 0) return false;
     stats_.ended_by_signal = true;

@@ -9,7 +9,9 @@
 #include "armloop/app/control_loop.hpp"
 #include "armloop/app/drive_bank.hpp"
 #include "armloop/app/publisher.hpp"
+#include "armloop/core/controller.hpp"
 #include "armloop/io/can_bus.hpp"
+#include "armloop/learned/model_registry.hpp"
 
 namespace armloop::app {
 
@@ -20,7 +22,10 @@ struct FirmwareOptions {
   LoopConfig loop;
   double duration_s = 10.0;
   std::array<DriveConfig, kJoints> drives;
-  std::string controller = "asmc";
+  std::string controller = "asmc";       // as given: asmc | none | lstm | gru | lstm+asmc | gru+asmc
+  ControllerKind controller_kind = ControllerKind::kAsmc;
+  learned::Precision precision = learned::Precision::kF32;  // of the learned nets
+  NetInput nn_input = NetInput::kMeasuredReference;
   std::vector<std::string> trajectories{"sines:1"};  // the first is selected
   std::array<double, kJoints> tau_max{};  // N m; default twolink_default_tau_max()
   int encoder_stale_ticks = 3;
@@ -38,5 +43,13 @@ struct FirmwareOptions {
   static FirmwareOptions parse(int argc, char** argv);
   static const char* usage();
 };
+
+// --controller names <-> ControllerKind. parse_controller throws
+// std::invalid_argument naming the value and every choice.
+ControllerKind parse_controller(const std::string& name);
+const char* controller_name(ControllerKind kind) noexcept;
+// --nn-input: "measured" | "desired".
+NetInput parse_nn_input(const std::string& name);
+const char* nn_input_name(NetInput input) noexcept;
 
 }  // namespace armloop::app

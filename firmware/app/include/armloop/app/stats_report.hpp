@@ -23,6 +23,8 @@ struct StatsReport {
   const io::BusCounters& bus;
   const PublisherCounters& publisher;
   uint64_t telemetry_dropped;
+  std::string nn_models;  // the learned nets offered, e.g. "twolink_lstm_f32, twolink_gru_f32"
+  bool nn_models_trained = false;
 };
 
 // Throws std::runtime_error if the file can't be written.

@@ -15,7 +15,8 @@ inline Vec2 twolink_default_tau_max() { return Vec2(350.0, 150.0); }
 
 // Set-up: dt = 1 / rate_hz, gains and tau_max as above (the integral
 // anti-windup limit equals tau_max), heartbeat timeout 0.25 s in ticks,
-// other SafetyLimits at their defaults. Throws std::invalid_argument unless
+// nn_torque_bound = 2 x tau_max, net input kMeasuredReference, other
+// SafetyLimits at their defaults. Throws std::invalid_argument unless
 // rate_hz is finite and > 0.
 ControllerParams<2, TwoLinkModel> twolink_default_params(double rate_hz);
 

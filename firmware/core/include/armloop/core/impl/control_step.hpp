@@ -10,6 +10,8 @@
 #include "armloop/core/asmc.hpp"
 #include "armloop/core/controller.hpp"
 #include "armloop/core/faults.hpp"
+#include "armloop/core/impl/learned_step.hpp"
+#include "armloop/core/warnings.hpp"
 
 namespace armloop {
 namespace detail {
@@ -47,11 +49,18 @@ TickConditions tick_conditions(const SafetyLimits<N>& limits, const JointFeedbac
   return now;
 }
 
-// Every mode change goes through here: stale integrators would kick the arm.
+// Every mode and controller change goes through here: stale integrators
+// would kick the arm, and a net's state is the history of another motion.
+template <int N>
+void reset_controller_state(ControllerWorkspace<N>& ws) noexcept {
+  ws.asmc.reset();
+  if (InverseDynamicsNet<N>* net = net_of(ws.nets, ws.controller)) net->reset();
+}
+
 template <int N>
 void enter_mode(ControllerWorkspace<N>& ws, LoopMode mode) noexcept {
   ws.mode = mode;
-  ws.asmc.reset();
+  reset_controller_state(ws);
 }
 
 template <int N>
@@ -74,6 +83,8 @@ template <int N, class Model>
 void apply_requests(const ControllerParams<N, Model>& params, const JointFeedback<N>& feedback,
                     const OperatorRequest& request, const TickConditions& now,
                     ControllerWorkspace<N>& ws) noexcept {
+  // Warnings have no lasting cause: a new fallback this tick latches again.
+  if (request.clear_faults) ws.warnings = 0;
   if (request.clear_faults && ws.faults != 0) {
     // A bit clears only once its cause is gone, and HOLD needs armed drives:
     // clearing never buys a tick of torque under a live fault.
@@ -99,13 +110,14 @@ void apply_requests(const ControllerParams<N, Model>& params, const JointFeedbac
   }
   if (request.stop && ws.mode == LoopMode::kTrack) enter_hold(ws, feedback.q);
   if (request.set_controller != -1) {
-    const bool valid = request.set_controller == static_cast<int8_t>(ControllerKind::kNone) ||
-                       request.set_controller == static_cast<int8_t>(ControllerKind::kAsmc);
+    const ControllerKind kind = static_cast<ControllerKind>(request.set_controller);
+    const bool valid = is_controller_kind(request.set_controller) &&
+                       (!uses_net(kind) || net_of(ws.nets, kind) != nullptr);
     if (!valid) {
       ++ws.rejected_requests;
-    } else if (static_cast<ControllerKind>(request.set_controller) != ws.controller) {
-      ws.controller = static_cast<ControllerKind>(request.set_controller);
-      ws.asmc.reset();
+    } else if (kind != ws.controller) {
+      ws.controller = kind;
+      reset_controller_state(ws);
     }
   }
 }
@@ -174,14 +186,18 @@ void control_step(const ControllerParams<N, Model>& params, ControllerWorkspace<
   Reference<N> ref;
   const bool has_reference = detail::reference_of_tick(params, ws, ref, out.t_s);
 
-  // 4. Controller and its checks.
+  // 4. Controller and its checks. The ASMC runs under every controller:
+  //    the learned ones need its sliding terms and, to fall back, its torque.
   Vec<N> tau = Vec<N>::Zero();
   out.sliding.setZero();
+  out.tau_nn.setZero();
+  out.nn_fallback = false;
   if (has_reference) {
-    if (ws.controller == ControllerKind::kAsmc) {
+    if (ws.controller != ControllerKind::kNone) {
       asmc_step(params.gains, params.model, params.dt, ws.asmc, feedback.q, feedback.dq, ref,
                 ws.asmc_out);
-      tau = ws.asmc_out.tau;
+      tau = uses_net(ws.controller) ? detail::learned_torque(params, ws, feedback, ref, out)
+                                    : ws.asmc_out.tau;
       out.sliding = ws.asmc_out.sliding.S;
       if (!all_finite(tau)) ws.faults |= fault::kNonfiniteOutput;
     }
@@ -212,6 +228,7 @@ void control_step(const ControllerParams<N, Model>& params, ControllerWorkspace<
     out.dq_desired.setZero();
   }
   out.faults = ws.faults;
+  out.warnings = ws.warnings;
   out.mode = ws.mode;
   out.controller = ws.controller;
 }

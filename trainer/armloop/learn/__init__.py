@@ -1,0 +1,3 @@
+"""Learning from the arm: CAN-log collection (collect), training sets
+(dataset) and the reference rigid-body model (twolink) they are checked
+against."""
