@@ -2,23 +2,14 @@
 the real firmware runs the committed model headers (firmware/models/) over
 the NN runtime against the ODE arm, lockstep over the UDP CAN bus.
 
-TODO(team lead): the bounds below are for the *untrained* paper-size headers
-(exporter `--untrained`, tau_NN ~ 0.1-1 N m), where the ASMC's sliding PI
-part alone must hold the arm. Measured with them, lockstep, sines:1, this
-VM under load (2026-12-13):
-  lstm+asmc f32, 3 s: avg RMSE 0.0022 deg, max |e| 0.0078 deg
-  lstm+asmc s8,  3 s: avg RMSE 0.0022 deg, max |e| 0.0079 deg
-  10 s, no disturbance: lstm+asmc 0.0044 (f32) / 0.0045 (s8) deg avg RMSE,
-    gru+asmc 0.022 / 0.018 deg (ASMC alone: 0.0003 deg)
-  10 s with d = (250, 100) N m from 7 s: every untrained X+ASMC run latches
-    TRACKING_LIMIT at t = 7.7-7.9 s: without M(q) qdd_r, whose -2 Lambda M e'
-    is most of the ASMC's damping, the PI part on S limit-cycles in
-    saturation on joint 1. A trained net fed (q, dq, qdd_r) supplies it.
-  lstm / gru alone (untrained): TRACKING_LIMIT within 0.35-0.4 s (expected).
-Once trained headers land (`models_trained` in firmware_stats.json turns
-true), the trained branch below asserts the paper's LSTM+ASMC row (Table 2,
-0.1709 deg average RMSE); tighten it to the measured numbers and add the
-disturbance case (the paper: LSTM+ASMC peaks at 0.4 deg after d).
+The committed headers are the trained shipped models (trained on a
+paper-scale collect of sines:101-127; sines:1-3 are held out). Measured with
+them, lockstep, 10 s, mean of sines:1-3 (armloop report table2, 2026-12-13):
+  lstm+asmc 0.0002 deg avg RMSE (f32 and s8), gru+asmc 0.0002 deg;
+  with d = (250, 100) N m from 7 s: 0.012 (f32) / 0.019 (s8) deg, peak
+  |e| after d ~0.24 deg (the paper's LSTM+ASMC: 0.4 deg);
+  lstm alone (measured input, eq. 32) 0.011 deg, gru alone 0.025 deg.
+The bounds below are ~10x those, far below the paper's rows they stand for.
 """
 
 from __future__ import annotations
@@ -45,11 +36,10 @@ CONTROLLER_LSTM_ASMC = 4
 CONTROLLER_GRU_ASMC = 5
 TAU_MAX = (350.0, 150.0)
 
-# Bounds for the untrained headers (TODO above): about 6x the measured numbers.
-UNTRAINED_MAX_ABS_ERROR_DEG = 0.05
-UNTRAINED_AVG_RMSE_DEG = 0.015
-# Patel et al., Table 2, LSTM+ASMC without disturbance (average RMSE, deg).
-PAPER_LSTM_ASMC_AVG_RMSE_DEG = 0.1709
+# Bounds, ~10x the measured numbers (docstring); the paper's rows beside.
+LSTM_ASMC_AVG_RMSE_DEG = 0.005        # paper, Table 2: 0.1709
+LSTM_ASMC_PEAK_AFTER_D_DEG = 0.4      # paper, Figure 8: LSTM+ASMC peaks at 0.4 deg
+NN_ALONE_AVG_RMSE_DEG = 0.15          # paper, Table 2: 13.68 (LSTM)
 
 
 def _nn_columns(t: np.ndarray) -> np.ndarray:
@@ -91,11 +81,24 @@ def test_lstm_plus_asmc_runs_the_committed_net_and_holds_the_arm(tmp_path, preci
           f"{m['max_abs_error_deg']:.4f} deg, NN step p50/p99 {fw['nn']['p50_step_ns'] / 1e3:.2f}/"
           f"{fw['nn']['p99_step_ns'] / 1e3:.2f} us (trace: {m['nn_step_us']}), "
           f"tick {m['tick_compute_us']}, trained={fw['nn']['models_trained']}")
-    if fw["nn"]["models_trained"]:
-        assert m["avg_rmse_deg"] < PAPER_LSTM_ASMC_AVG_RMSE_DEG, m["rmse_deg"]  # TODO: tighten, see above
-    else:
-        assert m["max_abs_error_deg"] < UNTRAINED_MAX_ABS_ERROR_DEG, m["max_abs_error_deg_per_joint"]
-        assert m["avg_rmse_deg"] < UNTRAINED_AVG_RMSE_DEG, m["rmse_deg"]
+    assert fw["nn"]["models_trained"], "the committed headers must be the trained models"
+    assert m["avg_rmse_deg"] < LSTM_ASMC_AVG_RMSE_DEG, m["rmse_deg"]
+
+
+@pytest.mark.usefixtures("multicast", "build_dir")
+@pytest.mark.parametrize("precision", ["f32", "s8"])
+def test_lstm_plus_asmc_rejects_the_step_disturbance(tmp_path, precision):
+    """d = (250, 100) N m from t = 1.5 s: the sliding PI part absorbs it while
+    the net keeps supplying the dynamics; no fault, no fallback."""
+    res = run(tmp_path, f"lstm_asmc_d_{precision}", controller="lstm+asmc", precision=precision,
+              trajectory="sines:1", duration_s=3.0, disturbance_time_s=1.5)
+    _assert_sane_learned_run(res, CONTROLLER_LSTM_ASMC)
+    m = res.metrics
+    peak = max(m["peak_error_after_disturbance_deg"])
+    print(f"lstm+asmc {precision} with d: avg RMSE {m['avg_rmse_deg']:.4f} deg, peak after d {peak:.3f} deg, "
+          f"recovery {m['recovery_time_s']}")
+    assert m["firmware_stats"]["nn"]["fallback_ticks"] == 0
+    assert peak < LSTM_ASMC_PEAK_AFTER_D_DEG, m["peak_error_after_disturbance_deg"]
 
 
 @pytest.mark.usefixtures("multicast", "build_dir")
@@ -108,20 +111,21 @@ def test_gru_plus_asmc_with_the_desired_trajectory_as_input(tmp_path):
     assert "twolink_gru_f32" in fw["nn"]["models"]
     m = res.metrics
     print(f"gru+asmc f32 desired: avg RMSE {m['avg_rmse_deg']:.4f} deg, max |e| {m['max_abs_error_deg']:.4f} deg")
-    if not fw["nn"]["models_trained"]:
-        # Measured: 0.0012 deg avg RMSE, 0.0071 deg max |e| (sines:2, 2 s).
-        assert m["max_abs_error_deg"] < UNTRAINED_MAX_ABS_ERROR_DEG, m["max_abs_error_deg_per_joint"]
+    # Measured (report table2, 10 s): 0.003 deg; the measured-input default gives 0.0002.
+    assert m["avg_rmse_deg"] < 10 * LSTM_ASMC_AVG_RMSE_DEG, m["rmse_deg"]
 
 
 @pytest.mark.usefixtures("multicast", "build_dir")
 def test_net_alone_sends_the_nets_torque(tmp_path):
-    """eq. (32): tau = tau_NN. An untrained net cannot hold the arm, so the
-    tracking fault may latch; until then every torque sent is the net's,
-    saturated."""
+    """eq. (32): tau = tau_NN, every torque sent is the net's (saturated). Fed
+    the measured state and qdd_r, the trained net alone tracks: qdd_r carries
+    the feedback (a computed-torque controller with a learned model)."""
     res = run(tmp_path, "lstm_alone", controller="lstm", precision="s8", trajectory="sines:1",
-              duration_s=1.0)
+              duration_s=2.0)
     t = trace(res)
     assert np.all(t["controller"] == CONTROLLER_LSTM)
+    assert res.metrics["faults"] == 0
+    assert res.metrics["avg_rmse_deg"] < NN_ALONE_AVG_RMSE_DEG, res.metrics["rmse_deg"]
     running = t["mode"] != MODE_FAULT
     assert running.sum() > 10
     expected = np.clip(_nn_columns(t)[running], -np.array(TAU_MAX), np.array(TAU_MAX))

@@ -4,7 +4,7 @@ All on synthetic data (armloop.learn.synthetic: the firmware's sines:SEED
 motions with the exact torque of the simulated arm), small enough for 2 CPU
 cores. Training runs on one thread: on a busy 2-core machine two torch
 threads were measured 15x slower than one (each waits for the other at every
-op), while one thread loses at most half of an idle machine's speed.
+op), while one thread gives up 20-30 % of an idle machine's speed.
 """
 
 from __future__ import annotations

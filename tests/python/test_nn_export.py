@@ -618,10 +618,7 @@ def test_committed_model_headers(build_dir, prefix):
     check_header_pair(MODELS_DIR, prefix, build_dir)
 
 
-# The four shipped models appear in firmware/models/ once the trained models are exported
-# (until then the untrained paper-size exports stand in, so the firmware builds).
-# xfail(strict=False) only until then; the team lead removes this mark.
-@pytest.mark.xfail(strict=False, reason="trained shipped models not committed yet")
+# The four shipped models: trained, with their golden vectors beside them.
 def test_shipped_models_present():
     missing = [p for p in SHIPPED if not ((MODELS_DIR / f"{p}.h").exists() and (MODELS_DIR / f"{p}_vectors.h").exists())]
     assert not missing, f"firmware/models/ lacks the shipped model headers {missing} (armloop export)"

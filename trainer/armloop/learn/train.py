@@ -85,16 +85,21 @@ class TrainConfig:
     checkpoint_every: int = 10     # epochs
 
 
+# Sizes below: 27 x 10 s training trajectories at 1 ms = 243,000 training samples per
+# epoch after the 10 % validation tails. Measured here (2-core VM shared with other
+# work, 1 thread): LSTM 35-44k samples/s, GRU 22-37k (the same shapes with 2 threads:
+# 50-56k when the machine is idle, 1-3k when it is not).
 CONFIGS: dict[str, TrainConfig] = {
-    # The paper: 500 epochs at 0.005 / 0.0005, batch and schedule not given
-    # (MATLAB defaults would be a constant rate); ~45-60 min per model on
-    # 27 x 10 s here.
+    # The paper: 500 epochs at 0.005 / 0.0005; batch and schedule are not given
+    # (MATLAB's default would be a constant rate). 121.5M samples: ~50 min per
+    # LSTM on 1 thread, ~37 min on 2 idle threads, longer for the GRU.
     "full": TrainConfig("full", epochs=500, window=256, batch_size=32, checkpoint_every=25),
-    # What 2 CPU cores afford for the shipped models (~5-8 min per model):
-    # larger batches (more samples/s), a rate drop after 2/3 of the epochs.
+    # What 2 CPU cores afford for the shipped models: 12.2M samples, measured 7.4 min
+    # (GRU) and 11.3 min (LSTM, under heavier load; ~6 min at 35k samples/s). Larger
+    # batches, a rate drop for the last 15 epochs, gradient-norm clipping.
     "ship": TrainConfig("ship", epochs=50, window=256, batch_size=64, lr_drop_period=35,
                         lr_drop_factor=0.2, grad_clip=1.0, checkpoint_every=5),
-    # For tests: short windows, small batches, a few epochs.
+    # For tests: short windows, small batches, a few epochs (seconds on small data).
     "fast": TrainConfig("fast", epochs=8, window=128, batch_size=16, lr_drop_period=6,
                         lr_drop_factor=0.2, grad_clip=1.0, checkpoint_every=2),
 }
