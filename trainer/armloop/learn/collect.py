@@ -38,7 +38,6 @@ report sending minus frames in the log.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import socket
@@ -52,6 +51,7 @@ from armloop import can_protocol as cp
 from armloop.closed_loop import (CAN_GROUP, CAN_PORT, DEFAULT_DIRECTION, DEFAULT_GEAR, DEFAULT_NODES,
                                  DEFAULT_ZERO_OFFSET_REV, LCM_PORT, RunConfig, RunError,
                                  run_closed_loop)
+from armloop.learn.provenance import sha256_file  # noqa: F401 (re-exported)
 
 FORMATS = ("blf", "asc", "log")
 TRAIN_SEED0 = 101   # training trajectories sines:101, sines:102, ...
@@ -132,14 +132,6 @@ def expected_frames_per_s(rate_hz: float, joints: int, clock: str) -> float:
     """Frames the protocol puts on the bus per second while tracking."""
     per_s = joints * (2 * rate_hz + HEARTBEAT_HZ)
     return per_s + (rate_hz if clock == "lockstep" else 0.0)
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def open_bus(cfg: CollectConfig) -> can.BusABC:

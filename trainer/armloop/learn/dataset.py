@@ -101,6 +101,7 @@ import can
 import numpy as np
 
 from armloop import can_protocol as cp
+from armloop.learn.provenance import sha256_file  # noqa: F401 (re-exported)
 
 FEATURES = ["q1", "q2", "dq1", "dq2", "qdd1", "qdd2"]
 TARGETS = ["tau1", "tau2"]
@@ -650,14 +651,6 @@ def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
                                       allow_pickle=False)
             zf.writestr(info, payload.getvalue())
     return buf.getvalue()
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 @dataclass

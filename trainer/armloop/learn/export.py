@@ -22,7 +22,6 @@ exports too.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import platform
@@ -36,6 +35,7 @@ import numpy as np
 
 from armloop import paths
 from armloop.learn import intref, quantize
+from armloop.learn.provenance import sha256_file
 
 PRECISIONS = ("f32", "s8")
 DEFAULT_OUT_DIR = paths.REPO_ROOT / "firmware" / "models"
@@ -233,7 +233,7 @@ def prepare_data(arrays: dict, dataset: Optional[Path] = None, calib: Optional[P
         return d
     if calib is not None:
         d = ExportData(calibration=_load_calib_npz(calib),
-                       calibration_source=f"{_display_path(Path(calib))} (sha256 {_sha256_file(Path(calib))})")
+                       calibration_source=f"{_display_path(Path(calib))} (sha256 {sha256_file(Path(calib))})")
     else:
         d = ExportData(calibration=synthetic_sequences(mean, std, SYNTH_CAL_SEQUENCES, SYNTH_CAL_STEPS, SYNTH_SEED,
                                                        0.2, 3.0, 2.0),
@@ -246,14 +246,6 @@ def prepare_data(arrays: dict, dataset: Optional[Path] = None, calib: Optional[P
     d.vector_source = (f"synthetic: smooth pseudo-random sequence, mean +- 3 std, 2..20 Hz (seed {SYNTH_SEED + 1}), "
                        f"rounded to float32")
     return d
-
-
-def _sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 # ---------------------------------------------------------------- C formatting
@@ -478,7 +470,7 @@ def export_model(model, meta: dict, out_dir: Path = DEFAULT_OUT_DIR, name: Optio
 def model_path_line(model_path: Optional[Path]) -> str:
     if model_path is None:
         return "(in memory, no model file)"
-    return f"{_display_path(Path(model_path))} (sha256 {_sha256_file(Path(model_path))})"
+    return f"{_display_path(Path(model_path))} (sha256 {sha256_file(Path(model_path))})"
 
 
 def _write_if_changed(path: Path, text: str) -> None:
