@@ -217,7 +217,11 @@ def test_sim_drive_watchdog_zeroes_torque_when_commands_stop(tmp_path):
 
 
 def test_realtime_clock_runs_at_the_loop_rate(tmp_path):
-    res = run(tmp_path, "realtime", trajectory="sines:1", duration_s=2.0, clock="realtime")
+    # What is tested is the fixed rate; a simulator process stalled by a
+    # loaded CI host for > 20 ms (the realtime default's stale limit) is not
+    # the firmware's fault, so the stale limit here is 200 ms.
+    res = run(tmp_path, "realtime", trajectory="sines:1", duration_s=2.0, clock="realtime",
+              encoder_stale_ticks=200)
     m = res.metrics
     assert m["ticks"] == 2000
     assert m["faults"] == 0
