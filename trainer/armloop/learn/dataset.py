@@ -376,12 +376,12 @@ def retime_cyclic(log: DecodedLog, period_s: float) -> DecodedLog:
                 f"(drift {int(drift[i])} ticks): frames were lost, and a cyclic time base needs a "
                 "loss-free log; use --time-base receive")
     enc_t = [period_s * np.arange(t.size, dtype=float) for t in log.enc_t]
-    cmd_t = []
-    for t in log.cmd_t:
+    cmd_t, taus = [], []
+    for t, tau in zip(log.cmd_t, log.tau):
         ct = period_s * tick_of(t).astype(float)
         keep = np.append(np.diff(ct) > 0, True)   # of two commands in one tick the last acts
         cmd_t.append(ct[keep])
-    taus = [tau[np.append(np.diff(period_s * tick_of(t)) > 0, True)] for t, tau in zip(log.cmd_t, log.tau)]
+        taus.append(tau[keep])
     markers = [(float(period_s * tick_of(np.array([t]))[0]), why) for t, why in log.end_markers]
     counts = dict(log.counts, time_base="cyclic")
     return DecodedLog(path=log.path, enc_t=enc_t, q=log.q, dq=log.dq, cmd_t=cmd_t, tau=taus,
@@ -453,6 +453,10 @@ class FilterConfig:
     time_base: str = "auto"
     cyclic_period_s: float | None = None  # default: dt
 
+    @property
+    def cyclic_period(self) -> float:
+        return self.cyclic_period_s or self.dt
+
     def validate(self) -> None:
         if self.time_base not in ("auto", "receive", "cyclic"):
             raise DatasetError(f"--time-base must be auto, receive or cyclic, got {self.time_base!r}")
@@ -470,11 +474,10 @@ class FilterConfig:
 
     def describe(self) -> dict:
         return {
-            "time_base": self.time_base,
-            "cyclic_period_s": self.cyclic_period_s or self.dt,
+            "cyclic_period_s": self.cyclic_period,
             "grid": "uniform, t_k = t_start + k dt; t_start = the first encoder estimate after every "
                     "joint has a torque command (grid point k on encoder sample k)",
-            "q_dq": "linear interpolation per joint on the log's timestamps",
+            "q_dq": "linear interpolation per joint on the sample times of the time base",
             "tau": "zero-order hold of the Set_Input_Torque commands at their timestamps, "
                    "averaged over each grid interval [t_k, t_k + dt] (the torque that acted over it)",
             "qdd": {"method": "forward difference (dq[k+1] - dq[k]) / dt, then zero-phase Savitzky-Golay",
@@ -747,10 +750,10 @@ def build_dataset(sources: list[LogSource], drive_train: DriveTrain, out_dir: Pa
                                f"{s.sha256_expected[:12]}...: the log changed since it was collected")
         logs_meta.append({"log": s.log, "sha256": digest})
         log = decode_log(s.path, drive_train, warn)
-        base = time_base if time_base != "auto" else auto_time_base(log, fc.cyclic_period_s or fc.dt)
+        base = time_base if time_base != "auto" else auto_time_base(log, fc.cyclic_period)
         chosen_bases.add(base)
         if base == "cyclic":
-            log = retime_cyclic(log, fc.cyclic_period_s or fc.dt)
+            log = retime_cyclic(log, fc.cyclic_period)
         c = log.counts
         if c["malformed"] or c["nonfinite"]:
             warn(f"{s.path.name}: skipped {c['malformed']} malformed frames {c['malformed_reasons']} and "

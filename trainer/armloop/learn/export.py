@@ -133,22 +133,11 @@ def synthetic_sequences(mean: np.ndarray, std: np.ndarray, n: int, steps: int, s
 def _source_logs(meta: dict) -> list[str]:
     """The source log hashes of a data set's meta: source.logs [{log, sha256}], or any
     entries carrying log_sha256 (collect-style), deduplicated, in order."""
-    seen, lines = set(), []
     src = meta.get("source")
-    if isinstance(src, dict):
-        for e in src.get("logs") or []:
-            if isinstance(e, dict) and e.get("sha256"):
-                key = (e.get("log"), e["sha256"])
-                if key not in seen:
-                    seen.add(key)
-                    lines.append(f"{e.get('log')} sha256 {e['sha256']}")
-    for e in meta.get("trajectories") or []:
-        if isinstance(e, dict) and e.get("log_sha256"):
-            key = (e.get("log"), e["log_sha256"])
-            if key not in seen:
-                seen.add(key)
-                lines.append(f"{e.get('log')} sha256 {e['log_sha256']}")
-    return lines
+    pairs = [(e.get("log"), e.get("sha256")) for e in ((src.get("logs") if isinstance(src, dict) else None) or [])
+             if isinstance(e, dict)]
+    pairs += [(e.get("log"), e.get("log_sha256")) for e in meta.get("trajectories") or [] if isinstance(e, dict)]
+    return [f"{log} sha256 {digest}" for log, digest in dict.fromkeys(p for p in pairs if p[1])]
 
 
 def _vector_from(x: np.ndarray, steps: int) -> tuple[np.ndarray, int]:
