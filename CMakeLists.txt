@@ -21,6 +21,11 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ArmloopWarnings)
+option(ARMLOOP_BAREMETAL "Build only the control core for a microcontroller (preset baremetal)" OFF)
+if(ARMLOOP_BAREMETAL)  # firmware/baremetal: no OS, no LCM, no host tools
+  add_subdirectory(firmware/baremetal)
+  return()
+endif()
 include(ArmloopHostTools)   # ARMLOOP_PYTHON, lcm, cantools code generation
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

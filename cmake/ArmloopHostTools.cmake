@@ -27,6 +27,9 @@ if(NOT lcm_DIR)
 endif()
 find_package(lcm CONFIG REQUIRED)
 include(${LCM_USE_FILE})   # lcm_wrap_types()
+if(CMAKE_CROSSCOMPILING)
+  include(ArmloopTargetLcm)  # link the target's liblcm, not the venv's
+endif()
 
 # armloop_cantools_c_library(<target> DBC <file.dbc> DATABASE_NAME <prefix>)
 #

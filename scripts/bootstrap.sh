@@ -14,6 +14,16 @@ QUIET="${ARMLOOP_QUIET:-0}"
 
 say() { [ "$QUIET" = 1 ] || echo "[armloop setup] $*" >&2; }
 
+# Prints, one a line, those of the named Debian packages not installed.
+missing_packages() {
+  local pkg
+  for pkg in "$@"; do
+    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+      echo "$pkg"
+    fi
+  done
+}
+
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libode-dev libgtest-dev
@@ -23,12 +33,8 @@ APT_PACKAGES=(
 )
 
 ensure_apt() {
-  local missing=()
-  for pkg in "${APT_PACKAGES[@]}"; do
-    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
-      missing+=("$pkg")
-    fi
-  done
+  local missing
+  mapfile -t missing < <(missing_packages "${APT_PACKAGES[@]}")
   [ ${#missing[@]} -eq 0 ] && return 0
   if [ "$(id -u)" != 0 ]; then
     echo "[armloop setup] missing Debian packages: ${missing[*]}" >&2
@@ -66,8 +72,35 @@ ensure_venv() {
   echo "$want" >"$stamp"
 }
 
+# Cross and bare-metal toolchains (docs/deploy.md): only for `armloop test`
+# and `armloop build --preset aarch64|baremetal`, so the demo never pays for
+# them. The arm64 libraries come from Debian multiarch; qemu-user runs the
+# aarch64 binary here.
+CROSS_PACKAGES=(
+  g++-aarch64-linux-gnu qemu-user
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
+  liblcm-dev:arm64 libstdc++6:arm64
+)
+
+ensure_cross() {
+  local missing
+  mapfile -t missing < <(missing_packages "${CROSS_PACKAGES[@]}")
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" != 0 ]; then
+    echo "[armloop setup] missing cross packages: ${missing[*]} (tests that need them skip)" >&2
+    return 0
+  fi
+  say "installing the cross toolchains: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  dpkg --print-foreign-architectures | grep -qx arm64 || dpkg --add-architecture arm64
+  apt-get update -qq
+  # --no-remove: an arm64 library must never replace a host package.
+  apt-get install -y -qq --no-install-recommends --no-remove "${missing[@]}" >/dev/null
+}
+
 case "${1:-venv}" in
   apt) ensure_apt ;;
   venv) ensure_apt; ensure_venv ;;
-  *) echo "usage: bootstrap.sh [apt|venv]" >&2; exit 2 ;;
+  cross) ensure_cross ;;
+  *) echo "usage: bootstrap.sh [apt|venv|cross]" >&2; exit 2 ;;
 esac

@@ -5,6 +5,7 @@ add_library(firmware_app STATIC
   src/drive_bank.cpp
   src/firmware_nets.cpp
   src/firmware_options.cpp
+  src/ik_server.cpp
   src/publisher.cpp
   src/rt_setup.cpp
   src/stats_report.cpp)
@@ -13,6 +14,7 @@ target_include_directories(firmware_app PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(firmware_app
   PUBLIC armloop::core armloop::learned armloop::can_protocol armloop::io armloop::util Threads::Threads
+         armloop::ik armloop::cartesian_reference
   PRIVATE armloop::lcm_types lcm)
 armloop_target_warnings(firmware_app)
 armloop_export(firmware_app)
@@ -22,3 +24,18 @@ target_link_libraries(armloop_firmware PRIVATE firmware_app armloop::util)
 armloop_target_warnings(armloop_firmware)
 install(TARGETS armloop_firmware RUNTIME DESTINATION bin)
 install(DIRECTORY include/ DESTINATION include)
+
+# --self-test (docs/deploy.md): the NN kernels against the committed golden
+# vectors and the ASMC against values derived from the model equations,
+# generated into the build tree by selftest/asmc_reference.py.
+set(_armloop_asmc_ref ${CMAKE_CURRENT_BINARY_DIR}/selftest/asmc_reference.h)
+add_custom_command(
+  OUTPUT ${_armloop_asmc_ref}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/selftest
+  COMMAND "${ARMLOOP_PYTHON}" ${CMAKE_CURRENT_SOURCE_DIR}/selftest/asmc_reference.py ${_armloop_asmc_ref}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/selftest/asmc_reference.py
+  COMMENT "ASMC reference values for the self-test"
+  VERBATIM)
+target_sources(armloop_firmware PRIVATE src/self_test.cpp ${_armloop_asmc_ref})
+target_include_directories(armloop_firmware PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/selftest)
+target_link_libraries(armloop_firmware PRIVATE armloop::models)

@@ -25,6 +25,7 @@ set(ARMLOOP_NN_SOURCES
   src/activation_tables.c
   src/dense.c
   src/gru.c
+  src/ik_seed.c
   src/kernel_select.c
   src/lstm.c
   src/matvec_avx2.c

@@ -18,6 +18,16 @@ def multicast() -> None:
 
 
 @pytest.fixture(scope="session")
+def udp_bus() -> None:
+    """For tests that reach into the UDP CAN bus itself (raw datagrams, python-can's
+    udp_multicast): they skip when the suite runs over SocketCAN (ARMLOOP_TEST_BUS)."""
+    from closed_loop_support import TEST_BUS
+
+    if TEST_BUS != "udp":
+        pytest.skip(f"talks to the UDP CAN bus directly; this run uses ARMLOOP_TEST_BUS={TEST_BUS}")
+
+
+@pytest.fixture(scope="session")
 def build_dir():
     d = paths.build_dir()
     if not (d / "build.ninja").exists():
@@ -37,3 +47,16 @@ def probe(build_dir):
     if not path.exists():
         pytest.fail(f"{path} is not built (cmake --build {build_dir} --target armloop_can_probe)")
     return path
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Torch on one thread for the test (restored after): results then do not
+    depend on the core count (it changes the order of float reductions), and
+    small training runs do not fight the rest of the suite for the CPUs."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

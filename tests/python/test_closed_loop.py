@@ -30,6 +30,9 @@ from closed_loop_support import (
     ODRIVE_ERROR_DRV_FAULT,
     ODRIVE_ERROR_ESTOP,
     ODRIVE_ERROR_WATCHDOG,
+    PAPER_ASMC_AVG_RMSE_DEG,
+    PAPER_ASMC_AVG_RMSE_WITH_DISTURBANCE_DEG,
+    assert_tracks_sines1_within_the_papers_error,
     first_tick_with,
     lcm_listening,
     make_config,
@@ -41,23 +44,9 @@ from closed_loop_support import (
 
 pytestmark = pytest.mark.usefixtures("multicast", "build_dir")
 
-# The paper's ASMC numbers (Patel et al., Table 2, average RMSE in degrees).
-PAPER_ASMC_AVG_RMSE_DEG = 0.0514
-PAPER_ASMC_AVG_RMSE_WITH_DISTURBANCE_DEG = 0.0557
-
 
 def test_tracks_a_smooth_trajectory_within_the_papers_error(tmp_path):
-    res = run(tmp_path, "track", trajectory="sines:1")
-    m = res.metrics
-    assert m["ticks"] == 10000
-    assert m["faults"] == 0
-    assert m["telemetry_dropped"] == 0
-    assert m["avg_rmse_deg"] < PAPER_ASMC_AVG_RMSE_DEG, m["rmse_deg"]
-    # The sim's truth agrees with what the firmware measured through the drives.
-    assert np.allclose(m["rmse_true_deg"], m["rmse_deg"], rtol=0.05, atol=1e-4)
-    t = trace(res)
-    assert np.all(np.isfinite(torques(t)))
-    assert np.all(np.abs(t["tau1"]) <= 350.0) and np.all(np.abs(t["tau2"]) <= 150.0)
+    assert_tracks_sines1_within_the_papers_error(run(tmp_path, "track", trajectory="sines:1"))
 
 
 def test_rejects_the_papers_step_disturbance(tmp_path):
@@ -162,7 +151,7 @@ def test_drive_error_in_heartbeat_latches_drive_error(tmp_path):
     assert detail["heartbeat_axis_error"] & ODRIVE_ERROR_DRV_FAULT
 
 
-def test_malformed_frames_and_garbage_are_counted_and_ignored(tmp_path, lcm_types):
+def test_malformed_frames_and_garbage_are_counted_and_ignored(tmp_path, lcm_types, udp_bus):
     cfg = make_config(tmp_path, "garbage", trajectory="sines:2", duration_s=6.0, inject=["malformed@2.0"])
     garbage = [b"", b"\x00", b"\xff" * 40, b"\x81\xa4data\xc4\x10" + b"x" * 3, os.urandom(64)]
     sent = 0

@@ -7,7 +7,6 @@ from __future__ import annotations
 import csv
 import math
 import subprocess
-import threading
 
 import can
 import numpy as np
@@ -21,31 +20,14 @@ from closed_loop_support import lcm_listening, make_config, run, trace
 pytestmark = pytest.mark.usefixtures("multicast", "build_dir")
 
 
-def test_python_can_logger_records_the_bus_and_the_dbc_decodes_it(tmp_path):
+def test_python_can_logger_records_the_bus_and_the_dbc_decodes_it(tmp_path, udp_bus):
     """A realtime run watched by python-can's udp_multicast interface and
     can.Logger, as `python -m can.logger -i udp_multicast` would."""
     cfg = make_config(tmp_path, "canlog", trajectory="sines:1", duration_s=1.5, clock="realtime")
     log_path = tmp_path / "bus.log"
-    bus = can_protocol.open_udp_bus(port=cfg.can_port)
-    logger = can.Logger(str(log_path))
-    stop = threading.Event()
-
-    def record():
-        while not stop.is_set():
-            msg = bus.recv(timeout=0.05)
-            if msg is not None:
-                logger.on_message_received(msg)
-
-    recorder = threading.Thread(target=record)
-    recorder.start()
-    try:
+    with can_protocol.recording_udp_bus(cfg.can_port, log_path):
         with ClosedLoop(cfg) as loop:
             assert loop.wait() == (0, 0)
-    finally:
-        stop.set()
-        recorder.join()
-        logger.stop()
-        bus.shutdown()
 
     counts: dict[tuple[int, str], int] = {}
     torques = []

@@ -22,12 +22,7 @@ from armloop.learn import models, synthetic, train, twolink
 from armloop.learn.dataset import load_dataset
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 
 def _tiny_dataset():

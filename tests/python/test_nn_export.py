@@ -607,8 +607,11 @@ def test_s8_stream_edge_cases_in_c(build_dir, exported, cell):
 def _committed() -> list[str]:
     if not MODELS_DIR.is_dir():
         return []
+    # RNN models only: the IK seed headers (armloop_nn_ik_seed_*) have their own harness
+    # (tests/python/test_ik_seed_export.py)
     return sorted(p.name[:-2] for p in MODELS_DIR.glob("*.h")
-                  if p.name.endswith(("_s8.h", "_f32.h")) and (MODELS_DIR / (p.name[:-2] + "_vectors.h")).exists())
+                  if p.name.endswith(("_s8.h", "_f32.h")) and (MODELS_DIR / (p.name[:-2] + "_vectors.h")).exists()
+                  and "armloop_nn_rnn_" in p.read_text())
 
 
 @pytest.mark.parametrize("prefix", _committed() or ["(none committed)"])

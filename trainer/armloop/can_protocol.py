@@ -15,7 +15,10 @@ guessing.
 from __future__ import annotations
 
 import functools
-from typing import Any
+import threading
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
 
 import can
 import cantools
@@ -140,3 +143,29 @@ def open_udp_bus(channel: str = UDP_GROUP, port: int = UDP_PORT) -> can.BusABC:
     only (fd=False), because the firmware refuses CAN FD frames.
     """
     return can.Bus(interface="udp_multicast", channel=channel, port=port, hop_limit=0, fd=False)
+
+
+@contextmanager
+def recording_udp_bus(port: int, log_path: Path, **logger_kwargs: Any) -> Iterator[None]:
+    """Records every frame on the UDP bus at `port` into a can.Logger at
+    `log_path` (python-can picks the format from the suffix; `logger_kwargs`
+    go to its writer) for the duration of the block, from a background thread."""
+    bus = open_udp_bus(port=port)
+    logger = can.Logger(str(log_path), **logger_kwargs)
+    stop = threading.Event()
+
+    def record() -> None:
+        while not stop.is_set():
+            msg = bus.recv(timeout=0.05)
+            if msg is not None:
+                logger.on_message_received(msg)
+
+    recorder = threading.Thread(target=record)
+    recorder.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        recorder.join()
+        logger.stop()
+        bus.shutdown()

@@ -20,7 +20,10 @@ app = typer.Typer(
 
 @app.command()
 def build(preset: str = typer.Option("release", help="CMake preset to build")) -> None:
-    """Configure (once) and build the C++ tree."""
+    """Configure (once) and build the C++ tree (presets aarch64, baremetal: docs/deploy.md)."""
+    from armloop import deploy
+    if preset in deploy.CROSS_PRESETS:
+        deploy.ensure_cross_tools()
     build_mod.ensure_built(preset, quiet=False)
 
 
@@ -31,6 +34,8 @@ def test(
     python: bool = typer.Option(True, help="run the pytest suites"),
 ) -> None:
     """Build, then run every test (ctest + pytest) inside a private network namespace."""
+    from armloop import deploy
+    deploy.ensure_cross_tools()  # before the netns: apt needs the network
     netns.reexec_in_private_netns()
     build_mod.ensure_built("release")
     from armloop import test_runner
@@ -56,7 +61,8 @@ def run(
     nn_input: str = typer.Option("measured", "--nn-input",
                                  help="measured: the net sees measured (q, dq) and the sliding qdd_r; "
                                       "desired: the trajectory's (q_d, dq_d, qdd_d)"),
-    trajectory: str = typer.Option("sines:1", help="sines:SEED or a CSV file t,q1,q2,dq1,dq2,ddq1,ddq2"),
+    trajectory: str = typer.Option("sines:1", help="sines:SEED, a CSV file t,q1,q2,dq1,dq2,ddq1,ddq2, or "
+                                    "cartesian:circle[:RADIUS_M[:PERIOD_S]] (tool point on a circle, IK per tick)"),
     duration: float = typer.Option(10.0, help="seconds"),
     rate: float = typer.Option(1000.0, help="loop rate, Hz"),
     disturbance: Optional[float] = typer.Option(None, help="start time (s) of the step disturbance d = (250, 100) N m"),
@@ -108,12 +114,13 @@ def bench(
     out: Path = typer.Option(Path("out/bench"), "--out", help="output directory"),
     runs: int = typer.Option(5, help="lockstep runs"),
     suite: str = typer.Option("loop", help="loop (closed-loop speed, deadlines, bus load) | nn (per-tick "
-                              "compute of every controller vs a torch eager step) | all"),
+                              "compute of every controller vs a torch eager step) | all | ik (firmware IK "
+                              "vs rtb ik_LM and ikpy, not part of all)"),
 ) -> None:
     """Benchmark the closed loop (lockstep speed, realtime deadlines, tick compute, bus
     load) and the learned controllers; prints a report, never gates anything."""
-    if suite not in ("loop", "nn", "all"):
-        typer.echo(f"[armloop] --suite must be loop, nn or all, got {suite!r}", err=True)
+    if suite not in ("loop", "nn", "all", "ik"):
+        typer.echo(f"[armloop] --suite must be loop, nn, all or ik, got {suite!r}", err=True)
         raise typer.Exit(2)
     netns.reexec_in_private_netns()
     build_mod.ensure_built("release")
@@ -125,6 +132,10 @@ def bench(
         from armloop.learn.nn_bench import run_nn_bench
 
         run_nn_bench(out.resolve())
+    if suite == "ik":
+        from armloop.ik_bench import run_ik_bench
+
+        run_ik_bench(out.resolve())
 
 
 report_app = typer.Typer(no_args_is_help=True, help="Generated reports (measured, beside the papers).")
@@ -353,6 +364,16 @@ def evaluate_cmd(
     print_report(result)
     path = write_report(result, out or model.with_name(f"{model.stem}_eval_{split}.json"))
     typer.echo(f"[armloop] wrote {path}")
+
+
+from armloop import cli_spy  # noqa: E402  (armloop spy: lcm-spy with the types jar)
+cli_spy.register(app)
+from armloop import cli_ikseed  # noqa: E402  (armloop ik-seed: the IK seed network)
+cli_ikseed.register(app)
+from armloop.ik import report as ik_report  # noqa: E402  (armloop report ik: the IK study)
+ik_report.register_cli(report_app)
+from armloop import cli_ik  # noqa: E402  (armloop ik: the firmware IK on a CSV of targets)
+cli_ik.register(app)
 
 
 def main() -> None:

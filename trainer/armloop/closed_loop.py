@@ -31,6 +31,9 @@ REALTIME_SIM_STALE_TICKS = 20
 
 # Arm hanging straight down, at rest.
 DEFAULT_Q0 = (-math.pi / 2, 0.0)
+# Start pose for Cartesian references (cartesian:...): elbow bent, since a
+# straight elbow is singular and the firmware refuses to start a circle there.
+CARTESIAN_Q0 = (-1.0, 1.5)
 
 CAN_GROUP = "239.74.163.2"
 CAN_PORT = 43113
@@ -125,6 +128,8 @@ def trajectory_start(spec: str) -> tuple[float, float] | None:
     """The first row's (q1, q2) of a CSV trajectory, None for built-ins."""
     if spec.startswith("sines:"):
         return None
+    if spec.startswith("cartesian:"):
+        return CARTESIAN_Q0
     with open(spec, newline="") as f:
         row = next(csv.DictReader(f))
     return float(row["q1"]), float(row["q2"])

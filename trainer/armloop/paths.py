@@ -30,6 +30,11 @@ def binary(name: str) -> Path:
     return candidates[name]
 
 
+def lcm_java_jar(preset: str | None = None) -> Path:
+    """The Java classes of the LCM types (for lcm-spy; ARMLOOP_BUILD_JAVA)."""
+    return build_dir(preset) / "lcm_types" / "armloop_lcm_types.jar"
+
+
 def lcm_python_dir() -> Path:
     """Directory holding the lcm-gen Python bindings (package armloop_msgs)."""
     return build_dir() / "lcm_types" / "gen"

@@ -65,6 +65,8 @@ const char* FirmwareOptions::usage() {
   --nn-input WHAT         measured: (q, dq) measured and the sliding qdd_r | desired:
                           the trajectory's (q_d, dq_d, qdd_d)   (measured)
   --trajectory SPEC       sines:SEED or FILE.csv; repeatable, first is selected   (sines:1)
+                          or cartesian:circle[:RADIUS_M[:PERIOD_S]]: the tool point on a circle
+                          through its start point (elbow bent), q_r solved by the IK every tick
   --tau-max A,B           joint torque saturation, N m   (350,150)
   --encoder-stale-ticks N latch ENCODER_STALE beyond N ticks without a valid estimate   (3)
   --heartbeat-timeout S   latch HEARTBEAT_LOST after S without a heartbeat   (0.25)
@@ -80,6 +82,8 @@ const char* FirmwareOptions::usage() {
   --mlockall              lock all memory (needs CAP_IPC_LOCK)
   --cpu N                 pin the loop thread to CPU N
   --lockstep-timeout S    give up when no Sim_Sync arrives for S   (2)
+  --self-test             check the NN kernels and the ASMC on this machine, then exit
+                          (0: all passed; docs/deploy.md)
 )";
 }
 

@@ -14,9 +14,12 @@
 #include "armloop/app/drive_bank.hpp"
 #include "armloop/app/firmware_nets.hpp"
 #include "armloop/app/firmware_options.hpp"
+#include "armloop/app/ik_server.hpp"
 #include "armloop/app/publisher.hpp"
 #include "armloop/app/rt_setup.hpp"
+#include "armloop/app/self_test.hpp"
 #include "armloop/app/stats_report.hpp"
+#include "armloop/cartesian/circle_trajectory.hpp"
 #include "armloop/core/controller.hpp"
 #include "armloop/core/trajectory.hpp"
 #include "armloop/core/twolink_defaults.hpp"
@@ -58,14 +61,16 @@ ControllerParams<kJoints, TwoLinkModel> make_params(const FirmwareOptions& o) {
 std::vector<std::unique_ptr<Trajectory<kJoints>>> make_trajectories(const FirmwareOptions& o,
                                                                     const Vec2& anchor) {
   std::vector<std::unique_ptr<Trajectory<kJoints>>> out;
-  for (const auto& spec : o.trajectories) out.push_back(make_trajectory<kJoints>(spec, anchor));
+  for (const auto& spec : o.trajectories) out.push_back(cartesian::make_reference_trajectory(spec, anchor));
   return out;
 }
 
 int run(const FirmwareOptions& o) {
   // Bad trajectory specs or files and bad models fail here, before any
   // drive is armed.
-  make_trajectories(o, Vec2::Zero());
+  // The check's anchor has the elbow bent: a Cartesian reference refuses a
+  // straight elbow (singular), and the real start pose is only known later.
+  make_trajectories(o, Vec2(-kPi / 2, kPi / 2));
   FirmwareNets nets(o.precision);
   std::fprintf(stderr, "[firmware] controller %s; learned nets %s (%s, kernels: %s), input %s\n",
                controller_name(o.controller_kind), nets.describe().c_str(),
@@ -95,6 +100,11 @@ int run(const FirmwareOptions& o) {
   SpscQueue<TelemetryRecord<kJoints>> telemetry(capacity);
   Publisher<kJoints> publisher(o.publisher, telemetry, mailbox);
   publisher.start();  // before the real-time settings, so it doesn't inherit them
+  // IK requests over LCM, solved on the server's own thread, never in the tick.
+  IkServer ik_server(o.publisher.lcm_url);
+  ik_server.start();
+  std::fprintf(stderr, "[firmware] IK server on %s -> %s (tsai7 seed: %s)\n", kIkRequestChannel,
+               kIkResultChannel, ik_server.tsai7_seed_name());
 
   if (o.mlockall) lock_memory();
   if (o.sched_fifo_priority > 0) use_fifo_scheduling(o.sched_fifo_priority);
@@ -108,10 +118,14 @@ int run(const FirmwareOptions& o) {
   const LoopStats stats = loop.run(drives.take_sync_seen_during_setup());
 
   drives.send_axis_state(can::AxisState::kIdle);
+  ik_server.stop();
   publisher.stop();
 
   StatsReport report{o, stats, *workspace, drives, bus->counters(), publisher.counters(),
-                     telemetry.dropped(), nets.describe(), nets.trained()};
+                     telemetry.dropped(), nets.describe(), nets.trained(), &ik_server, {}};
+  for (const auto& t : trajectories) {
+    if (const auto* c = dynamic_cast<const cartesian::CircleTrajectory*>(t.get())) report.cartesian.push_back(c);
+  }
   if (!o.stats_json.empty()) write_stats_json(o.stats_json, report);
   print_summary(stderr, report);
   if (stats.ended_by_timeout) {
@@ -130,6 +144,7 @@ int main(int argc, char** argv) {
       std::fputs(FirmwareOptions::usage(), stdout);
       return 0;
     }
+    if (std::strcmp(argv[i], "--self-test") == 0) return run_self_test(stdout) == 0 ? 0 : 1;
   }
   FirmwareOptions options;
   try {

@@ -39,6 +39,7 @@ static_assert(Status::CONTROLLER_GRU == static_cast<int8_t>(ControllerKind::kGru
 static_assert(Status::CONTROLLER_LSTM_ASMC == static_cast<int8_t>(ControllerKind::kLstmAsmc));
 static_assert(Status::CONTROLLER_GRU_ASMC == static_cast<int8_t>(ControllerKind::kGruAsmc));
 static_assert(Status::WARN_NN_FALLBACK == warning::kNnFallback);
+static_assert(Status::WARN_REFERENCE_HELD == warning::kReferenceHeld);
 
 namespace {
 

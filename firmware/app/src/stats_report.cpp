@@ -51,6 +51,28 @@ void write_stats_json(const std::string& path, const StatsReport& r) {
                learned::to_string(r.options.precision), nn_input_name(r.options.nn_input),
                armloop_nn_kernel_path(), i(nn.count()), mean_nn_ns, nn.quantile_ns(0.5),
                nn.quantile_ns(0.99), nn.max_ns(), i(r.workspace.nn_fallback_ticks));
+  if (r.ik_server != nullptr) {
+    // ARMLOOP_IK_REQUEST answers by status; invalid includes undecodable.
+    const IkServerCounters& k = r.ik_server->counters();
+    std::fprintf(f, "  \"ik_server\": {\"requests\": %llu, \"converged\": %llu, \"not_converged\": %llu, "
+                    "\"unreachable\": %llu, \"invalid\": %llu, \"undecodable\": %llu, \"max_solve_ns\": %llu, "
+                    "\"tsai7_seed\": \"%s\"},\n",
+                 u(k.requests.load()), u(k.converged.load()), u(k.not_converged.load()), u(k.unreachable.load()),
+                 u(k.invalid.load()), u(k.undecodable.load()), u(k.max_solve_ns.load()), r.ik_server->tsai7_seed_name());
+  }
+  // The Cartesian references: the tick's IK per sample (iterations are FK +
+  // Jacobian evaluations; time is part of the trace's control_us).
+  std::fprintf(f, "  \"reference_held_ticks\": %lld,\n", i(r.workspace.reference_held_ticks));
+  std::fprintf(f, "  \"cartesian\": [");
+  for (size_t k = 0; k < r.cartesian.size(); ++k) {
+    const cartesian::CartesianStats& c = r.cartesian[k]->stats();
+    const double mean_it = c.samples > 0 ? static_cast<double>(c.iterations_total) / static_cast<double>(c.samples) : 0.0;
+    std::fprintf(f, "%s{\"name\": \"%s\", \"samples\": %lld, \"held\": %lld, \"singular_guard\": %lld, "
+                    "\"mean_iterations\": %.3f, \"max_iterations\": %d, \"max_err_m\": %.3e}",
+                 k == 0 ? "" : ", ", r.cartesian[k]->name().c_str(), i(c.samples), i(c.held), i(c.singular_guard),
+                 mean_it, c.max_iterations, c.max_err_m);
+  }
+  std::fprintf(f, "],\n");
   std::fprintf(f, "  \"final_mode\": %d,\n", static_cast<int>(r.workspace.mode));
   std::fprintf(f, "  \"rejected_starts\": %lld,\n", i(r.workspace.rejected_starts));
   std::fprintf(f, "  \"telemetry_dropped\": %llu,\n", u(r.telemetry_dropped));

@@ -73,8 +73,17 @@ UdpCanBus::UdpCanBus(const BusConfig& config)
   tx_ = UniqueFd(::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (tx_.get() < 0) throw_errno(bus, "socket(AF_INET, SOCK_DGRAM)");
   set_option(tx_.get(), IPPROTO_IP, IP_MULTICAST_TTL, config.ttl, bus, "IP_MULTICAST_TTL");
-  set_option(tx_.get(), IPPROTO_IP, IP_MULTICAST_IF, interface, bus,
-             ("IP_MULTICAST_IF " + config.interface_address).c_str());
+  if (::setsockopt(tx_.get(), IPPROTO_IP, IP_MULTICAST_IF, &interface, sizeof interface) != 0) {
+    // qemu-user 7.2 (Debian 12; the aarch64 binary under emulation) does not
+    // translate IP_MULTICAST_IF. Binding the source address is Linux's
+    // equivalent: a multicast route lookup with a source address and no
+    // interface goes out the interface that owns that address.
+    if (errno != ENOPROTOOPT) throw_errno(bus, "setsockopt(IP_MULTICAST_IF " + config.interface_address + ")");
+    const sockaddr_in source = ipv4_address(interface, 0);
+    if (::bind(tx_.get(), reinterpret_cast<const sockaddr*>(&source), sizeof source) != 0) {
+      throw_errno(bus, "bind to " + config.interface_address + " (IP_MULTICAST_IF unsupported)");
+    }
+  }
   set_option(tx_.get(), IPPROTO_IP, IP_MULTICAST_LOOP, 1, bus, "IP_MULTICAST_LOOP");
   // connect() fixes the source address and port now (not at the first
   // send), so getsockname() can tell our own datagrams from the others.

@@ -20,67 +20,21 @@
 
 #include "nn_fixed.h"
 #include "nn_kernels.h"
+#include "nn_validate.h"
 
 #define A(n) ARMLOOP_NN_ALIGN_UP(n)
 
 /* ---- validation helpers -------------------------------------------------- */
 
-static int dim_ok(int32_t n) { return n >= 1 && n <= ARMLOOP_NN_MAX_FEATURES; }
-
-static int all_finite(const double* v, int32_t n) {
-  int32_t i;
-  if (v == NULL) return 0;
-  for (i = 0; i < n; ++i)
-    if (!isfinite(v[i])) return 0;
-  return 1;
-}
-
-/* float parameters finite (the vector exp/tanh clamp their argument, so a
- * NaN weight would not even propagate the same way on every path) */
-static int all_finite_f(const float* v, size_t n) {
-  size_t i;
-  if (v == NULL) return 0;
-  for (i = 0; i < n; ++i)
-    if (!isfinite(v[i])) return 0;
-  return 1;
-}
-
 static int dense_f32_ok(const armloop_nn_dense_f32_params* p, int32_t in, int32_t out) {
-  return p->in_features == in && p->out_features == out && all_finite_f(p->weight, (size_t)in * (size_t)out) &&
-         all_finite_f(p->bias, (size_t)out);
-}
-
-/* mult in [2^30, 2^31) or 0; 1 <= 31 - shift <= 62. */
-static int requant_ok(const int32_t* mult, const int32_t* shift, int32_t n) {
-  int32_t i;
-  if (mult == NULL || shift == NULL) return 0;
-  for (i = 0; i < n; ++i) {
-    if (mult[i] != 0 && mult[i] < (INT32_C(1) << 30)) return 0;
-    if (shift[i] < 31 - 62 || shift[i] > 31 - 1) return 0;
-  }
-  return 1;
-}
-
-/* int8 weights in [-127, 127] and |bias| <= 2^31 - 1 - in * 127 * 128: the
- * int32 accumulator b + sum_k w x (|x| <= 128) can never overflow. */
-static int s8_rows_ok(const int8_t* w, const int32_t* bias, int32_t rows, int32_t in) {
-  const int64_t limit = (int64_t)INT32_MAX - (int64_t)in * 127 * 128;
-  const size_t n = (size_t)rows * (size_t)in;
-  size_t i;
-  int32_t r;
-  if (w == NULL) return 0;
-  for (i = 0; i < n; ++i)
-    if (w[i] == INT8_MIN) return 0;
-  if (bias != NULL)
-    for (r = 0; r < rows; ++r)
-      if (bias[r] > limit || bias[r] < -limit) return 0;
-  return 1;
+  return p->in_features == in && p->out_features == out && nn_finite_f(p->weight, (size_t)in * (size_t)out) &&
+         nn_finite_f(p->bias, (size_t)out);
 }
 
 static int dense_s8_ok(const armloop_nn_dense_s8_params* p, int32_t in, int32_t out, int requantised) {
   if (p->in_features != in || p->out_features != out || p->bias == NULL) return 0;
-  if (!s8_rows_ok(p->weight, p->bias, out, in)) return 0;
-  return !requantised || requant_ok(p->multiplier, p->shift, out);
+  if (!nn_s8_rows_ok(p->weight, p->bias, out, in, 128)) return 0;
+  return !requantised || nn_requant_ok(p->multiplier, p->shift, out);
 }
 
 /* ---- float32 ------------------------------------------------------------- */
@@ -90,22 +44,23 @@ armloop_nn_status armloop_nn_rnn_f32_validate(const armloop_nn_rnn_f32_model* m)
   if (m == NULL) return ARMLOOP_NN_BAD_MODEL;
   I = m->input_size;
   H = m->hidden_size;
-  if (!dim_ok(I) || !dim_ok(H) || !dim_ok(m->fc_size) || !dim_ok(m->output_size)) return ARMLOOP_NN_BAD_MODEL;
-  if (!all_finite(m->input_mean, I) || !all_finite(m->input_inv_std, I) ||
-      !all_finite(m->output_mean, m->output_size) || !all_finite(m->output_std, m->output_size))
+  if (!nn_dim_ok(I) || !nn_dim_ok(H) || !nn_dim_ok(m->fc_size) || !nn_dim_ok(m->output_size))
+    return ARMLOOP_NN_BAD_MODEL;
+  if (!nn_finite_d(m->input_mean, I) || !nn_finite_d(m->input_inv_std, I) ||
+      !nn_finite_d(m->output_mean, m->output_size) || !nn_finite_d(m->output_std, m->output_size))
     return ARMLOOP_NN_BAD_MODEL;
   if (m->cell == ARMLOOP_NN_CELL_LSTM) {
     const armloop_nn_lstm_f32_params* p = m->lstm;
     if (p == NULL || m->gru != NULL) return ARMLOOP_NN_BAD_MODEL;
-    if (p->input_size != I || p->hidden_size != H || !all_finite_f(p->weight_ih, 4 * (size_t)H * (size_t)I) ||
-        !all_finite_f(p->weight_hh, 4 * (size_t)H * (size_t)H) || !all_finite_f(p->bias, 4 * (size_t)H))
+    if (p->input_size != I || p->hidden_size != H || !nn_finite_f(p->weight_ih, 4 * (size_t)H * (size_t)I) ||
+        !nn_finite_f(p->weight_hh, 4 * (size_t)H * (size_t)H) || !nn_finite_f(p->bias, 4 * (size_t)H))
       return ARMLOOP_NN_BAD_MODEL;
   } else if (m->cell == ARMLOOP_NN_CELL_GRU) {
     const armloop_nn_gru_f32_params* p = m->gru;
     if (p == NULL || m->lstm != NULL) return ARMLOOP_NN_BAD_MODEL;
-    if (p->input_size != I || p->hidden_size != H || !all_finite_f(p->weight_ih, 3 * (size_t)H * (size_t)I) ||
-        !all_finite_f(p->weight_hh, 3 * (size_t)H * (size_t)H) || !all_finite_f(p->bias_ih, 3 * (size_t)H) ||
-        !all_finite_f(p->bias_hh, 3 * (size_t)H))
+    if (p->input_size != I || p->hidden_size != H || !nn_finite_f(p->weight_ih, 3 * (size_t)H * (size_t)I) ||
+        !nn_finite_f(p->weight_hh, 3 * (size_t)H * (size_t)H) || !nn_finite_f(p->bias_ih, 3 * (size_t)H) ||
+        !nn_finite_f(p->bias_hh, 3 * (size_t)H))
       return ARMLOOP_NN_BAD_MODEL;
   } else {
     return ARMLOOP_NN_BAD_MODEL;
@@ -183,10 +138,11 @@ armloop_nn_status armloop_nn_rnn_s8_validate(const armloop_nn_rnn_s8_model* m) {
   if (m == NULL) return ARMLOOP_NN_BAD_MODEL;
   I = m->input_size;
   H = m->hidden_size;
-  if (!dim_ok(I) || !dim_ok(H) || !dim_ok(m->fc_size) || !dim_ok(m->output_size)) return ARMLOOP_NN_BAD_MODEL;
-  if (!all_finite(m->input_mean, I) || !all_finite(m->input_inv_std, I) ||
-      !all_finite(m->output_mean, m->output_size) || !all_finite(m->output_std, m->output_size) ||
-      !all_finite(m->head_out_scale, m->output_size))
+  if (!nn_dim_ok(I) || !nn_dim_ok(H) || !nn_dim_ok(m->fc_size) || !nn_dim_ok(m->output_size))
+    return ARMLOOP_NN_BAD_MODEL;
+  if (!nn_finite_d(m->input_mean, I) || !nn_finite_d(m->input_inv_std, I) ||
+      !nn_finite_d(m->output_mean, m->output_size) || !nn_finite_d(m->output_std, m->output_size) ||
+      !nn_finite_d(m->head_out_scale, m->output_size))
     return ARMLOOP_NN_BAD_MODEL;
   if (!isfinite(m->input_scale) || !(m->input_scale > 0.0)) return ARMLOOP_NN_BAD_MODEL;
   if (m->cell == ARMLOOP_NN_CELL_LSTM) {
@@ -194,8 +150,8 @@ armloop_nn_status armloop_nn_rnn_s8_validate(const armloop_nn_rnn_s8_model* m) {
     if (p == NULL || m->gru != NULL) return ARMLOOP_NN_BAD_MODEL;
     G = 4 * H;
     if (p->input_size != I || p->hidden_size != H || p->bias == NULL) return ARMLOOP_NN_BAD_MODEL;
-    if (!s8_rows_ok(p->weight_ih, p->bias, G, I) || !s8_rows_ok(p->weight_hh, NULL, G, H) ||
-        !requant_ok(p->ih_multiplier, p->ih_shift, G) || !requant_ok(p->hh_multiplier, p->hh_shift, G))
+    if (!nn_s8_rows_ok(p->weight_ih, p->bias, G, I, 128) || !nn_s8_rows_ok(p->weight_hh, NULL, G, H, 128) ||
+        !nn_requant_ok(p->ih_multiplier, p->ih_shift, G) || !nn_requant_ok(p->hh_multiplier, p->hh_shift, G))
       return ARMLOOP_NN_BAD_MODEL;
   } else if (m->cell == ARMLOOP_NN_CELL_GRU) {
     const armloop_nn_gru_s8_params* p = m->gru;
@@ -203,8 +159,8 @@ armloop_nn_status armloop_nn_rnn_s8_validate(const armloop_nn_rnn_s8_model* m) {
     G = 3 * H;
     if (p->input_size != I || p->hidden_size != H || p->bias_ih == NULL || p->bias_hh == NULL)
       return ARMLOOP_NN_BAD_MODEL;
-    if (!s8_rows_ok(p->weight_ih, p->bias_ih, G, I) || !s8_rows_ok(p->weight_hh, p->bias_hh, G, H) ||
-        !requant_ok(p->ih_multiplier, p->ih_shift, G) || !requant_ok(p->hh_multiplier, p->hh_shift, G))
+    if (!nn_s8_rows_ok(p->weight_ih, p->bias_ih, G, I, 128) || !nn_s8_rows_ok(p->weight_hh, p->bias_hh, G, H, 128) ||
+        !nn_requant_ok(p->ih_multiplier, p->ih_shift, G) || !nn_requant_ok(p->hh_multiplier, p->hh_shift, G))
       return ARMLOOP_NN_BAD_MODEL;
   } else {
     return ARMLOOP_NN_BAD_MODEL;

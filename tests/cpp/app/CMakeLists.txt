@@ -40,3 +40,8 @@ armloop_add_gtest(test_app_publisher
 armloop_add_gtest(test_app_rt_setup
   SOURCES test_rt_setup.cpp
   LIBS armloop::firmware_app Threads::Threads)
+
+# The IK server's answers to every kind of request bytes (memq://, no network).
+armloop_add_gtest(test_app_ik_server
+  SOURCES test_ik_server.cpp
+  LIBS armloop::firmware_app armloop::lcm_types lcm)

@@ -25,27 +25,14 @@
 #include "armloop/core/controller.hpp"
 #include "armloop/core/twolink_defaults.hpp"
 #include "malloc_guard.hpp"
+#include "no_alloc_witnesses.hpp"
 #include "temp_dir.hpp"
 #include "tick_test_net.hpp"
 
 namespace armloop {
 namespace {
 
-TEST(NoAllocation, EigenCheckIsArmed) {
-  EXPECT_DEATH(
-      {
-        Eigen::internal::set_is_malloc_allowed(false);
-        Eigen::VectorXd v(64);
-        v.setZero();
-      },
-      "heap allocation is forbidden");
-}
-
-TEST(NoAllocation, GuardCountsThisBinarysAllocations) {
-  testing::MallocGuard guard;
-  auto p = std::make_unique<int>(3);
-  EXPECT_GE(guard.allocations(), 1u);
-}
+ARMLOOP_NO_ALLOC_WITNESS_TESTS(NoAllocation);
 
 TEST(NoAllocation, TenThousandTicksAllocateNothing) {
   const testing::TempDir dir;

@@ -27,6 +27,9 @@ armloop_nn_add_gtest(test_nn_recurrent
 armloop_nn_add_gtest(test_nn_model
   SOURCES test_model.cpp
   LIBS armloop::nn armloop_malloc_guard)
+armloop_nn_add_gtest(test_nn_ik_seed
+  SOURCES test_ik_seed.cpp
+  LIBS armloop::nn armloop_malloc_guard)
 # The ARMLOOP_NN_PORTABLE build of the same sources passes the same suites.
 armloop_nn_add_gtest(test_nn_portable_build PREFIX nn_portable_build.
   SOURCES test_fixed.cpp test_activation.cpp test_matvec.cpp test_recurrent.cpp test_model.cpp

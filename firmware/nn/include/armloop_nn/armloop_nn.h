@@ -186,6 +186,101 @@ armloop_nn_status armloop_nn_rnn_s8_step(const armloop_nn_rnn_s8_model* m, void*
 /* Which vector path this build uses ("portable", "avx2", "avx512vnni"). */
 const char* armloop_nn_kernel_path(void);
 
+/* ---- IK seed network (issue 4; docs/ik.md, "Seed network") -------------- */
+/* Feed-forward IK seed: target position (m) -> joint angles (rad). Internally
+ * a chain of MLP stages (1 stage = single MLP; n stages = HNN) with input /
+ * output normalisation. Stage s reads [x, y, z, q of its input_joints] (the
+ * input joints come from earlier stages, in double), normalises them
+ * (z = (v - input_mean) * input_inv_std, double), runs its layers (ReLU
+ * after every layer but the last) and writes its output_joints as
+ * q = y * output_std + output_mean (double), clamped to [q_lower, q_upper].
+ * Joints no stage writes keep q_default (q7 of tsai7: it does not move the
+ * end point). A non-finite target gives ARMLOOP_NN_BAD_INPUT and q_default.
+ *
+ * s8: per stage the normalised input is quantised to int16 (not int8: an
+ * int8 target would be a ~6 mm grid), x_q = clamp(floor(z / s_x + 0.5),
+ * -32768, 32767) in double; the first layer is int8 weights x int16 input
+ * summed in int32 (acc = b_q + sum W_q x_q, bias at s_w[c] * s_x); every
+ * other layer takes int8 input through the runtime's dense kernels. Hidden
+ * layers requantise to their calibrated scale (docs/nn_runtime.md
+ * requantize, sat8) then ReLU (max(0, y_q)); the last layer gives int32
+ * accumulators and q = acc * out_scale * output_std + output_mean, left to
+ * right in double. */
+
+#define ARMLOOP_NN_IK_MAX_JOINTS 32
+
+typedef struct {
+  int32_t n_inputs;             /* 3 + number of input joints */
+  int32_t n_outputs;            /* joints this stage writes */
+  const int32_t* input_joints;  /* [n_inputs - 3] joint indices (NULL when n_inputs == 3) */
+  const int32_t* output_joints; /* [n_outputs] joint indices */
+  const double* input_mean;     /* [n_inputs] (m for x, y, z; rad for joints) */
+  const double* input_inv_std;  /* [n_inputs] */
+  const double* output_mean;    /* [n_outputs], rad */
+  const double* output_std;     /* [n_outputs], rad */
+  int32_t n_layers;             /* >= 1 */
+  const armloop_nn_dense_f32_params* layers; /* [n_layers] */
+} armloop_nn_ik_seed_f32_stage;
+
+struct armloop_nn_ik_seed_f32_model {
+  const char* name;
+  uint16_t n_joints;
+  uint16_t n_stages;
+  const double* q_default; /* [n_joints], rad */
+  const double* q_lower;   /* [n_joints], rad: outputs are clamped into the limits */
+  const double* q_upper;   /* [n_joints], rad */
+  const armloop_nn_ik_seed_f32_stage* stages; /* [n_stages] */
+};
+typedef struct armloop_nn_ik_seed_f32_model armloop_nn_ik_seed_f32_model;
+
+typedef struct {
+  int32_t n_inputs;
+  int32_t n_outputs;
+  const int32_t* input_joints;
+  const int32_t* output_joints;
+  const double* input_mean;
+  const double* input_inv_std;
+  const double* output_mean;
+  const double* output_std;
+  double input_scale;       /* s_x of the normalised stage input (int16 grid) */
+  int32_t n_layers;         /* >= 1 */
+  const armloop_nn_dense_s8_params* layers; /* layer 0 takes the int16 input; hidden layers requantise
+                                                (+ ReLU); the last gives accumulators (mult/shift NULL) */
+  const double* out_scale;  /* [n_outputs], s_in_last * s_w_last[c]: y = acc * out_scale */
+} armloop_nn_ik_seed_s8_stage;
+
+struct armloop_nn_ik_seed_s8_model {
+  const char* name;
+  uint16_t n_joints;
+  uint16_t n_stages;
+  const double* q_default;
+  const double* q_lower;
+  const double* q_upper;
+  const armloop_nn_ik_seed_s8_stage* stages;
+};
+typedef struct armloop_nn_ik_seed_s8_model armloop_nn_ik_seed_s8_model;
+
+/* validate: set-up time, reads every parameter (shapes chain, joint indices
+ * in range, input joints written by an earlier stage, no joint written
+ * twice, n_joints in 1..ARMLOOP_NN_IK_MAX_JOINTS, everything finite,
+ * q_lower <= q_upper; s8 as armloop_nn_rnn_s8_validate for the layers).
+ * run: real-time safe (no allocation, no system call); the model must
+ * validate; scratch of *_buffer_size() bytes, 64-byte aligned. */
+armloop_nn_status armloop_nn_ik_seed_f32_validate(const armloop_nn_ik_seed_f32_model* m);
+size_t armloop_nn_ik_seed_f32_buffer_size(const armloop_nn_ik_seed_f32_model* m);
+armloop_nn_status armloop_nn_ik_seed_f32_run(const armloop_nn_ik_seed_f32_model* m, void* scratch,
+                                             const float target_m[3], float* q_rad /* n_joints */);
+
+armloop_nn_status armloop_nn_ik_seed_s8_validate(const armloop_nn_ik_seed_s8_model* m);
+size_t armloop_nn_ik_seed_s8_buffer_size(const armloop_nn_ik_seed_s8_model* m);
+armloop_nn_status armloop_nn_ik_seed_s8_run(const armloop_nn_ik_seed_s8_model* m, void* scratch,
+                                            const float target_m[3], float* q_rad /* n_joints */);
+/* The same, also giving every stage's last-layer int32 accumulators, stage
+ * after stage ([sum of n_outputs]; the bit-exact quantity the golden vectors
+ * check; zeros on bad input). */
+armloop_nn_status armloop_nn_ik_seed_s8_run_acc(const armloop_nn_ik_seed_s8_model* m, void* scratch,
+                                                const float target_m[3], float* q_rad, int32_t* last_acc);
+
 #ifdef __cplusplus
 }
 #endif

@@ -161,6 +161,7 @@ struct ControllerWorkspace {
   LearnedNets<N> nets;           // non-owning; set by init_workspace
   uint32_t warnings = 0;         // latched warning bits (warnings.hpp)
   int64_t nn_fallback_ticks = 0; // ticks whose net output was rejected (ASMC ran instead)
+  int64_t reference_held_ticks = 0;  // ticks whose trajectory held its last good reference
   // Per joint, consecutive ticks with rejected_nonfinite set.
   std::array<uint32_t, N> nonfinite_ticks{};
   int64_t track_ticks = 0;       // ticks since CMD_START

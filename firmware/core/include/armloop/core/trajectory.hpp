@@ -50,6 +50,11 @@ class Trajectory {
   virtual double duration() const noexcept = 0;
   // Short name for logs and telemetry, e.g. "sines:3" or the file name.
   virtual const std::string& name() const noexcept = 0;
+  // True when the last sample() could not compute its reference and held
+  // the last good one at rest instead (a reference solved per sample, like
+  // the Cartesian one of firmware/cartesian, whose IK may fail); the tick
+  // latches warning::kReferenceHeld. Tabulated and closed-form ones never do.
+  virtual bool last_sample_held() const noexcept { return false; }
 };
 
 inline constexpr int kSinesMaxJoints = 8;

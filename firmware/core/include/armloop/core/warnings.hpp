@@ -15,4 +15,9 @@ namespace armloop::warning {
 // nn_fallback_ticks counts them).
 inline constexpr uint32_t kNnFallback = 1u << 0;
 
+// The trajectory could not compute some tick's reference (the Cartesian
+// reference's IK failed) and held its last good one at rest instead
+// (Trajectory::last_sample_held; ControllerWorkspace::reference_held_ticks).
+inline constexpr uint32_t kReferenceHeld = 1u << 1;
+
 }  // namespace armloop::warning

@@ -135,6 +135,10 @@ bool reference_of_tick(const ControllerParams<N, Model>& params, ControllerWorks
       enter_hold(ws, ref.q);  // the final pose
     } else {
       trajectory.sample(t, ref);
+      if (trajectory.last_sample_held()) {
+        ws.warnings |= warning::kReferenceHeld;
+        ++ws.reference_held_ticks;
+      }
       t_s = t;
       ++ws.track_ticks;
       return true;

@@ -1,0 +1,15 @@
+# Fails the build when a bare-metal image links any allocator or exception
+# symbol (cmake -DNM=... -DELF=... -DFORBIDDEN="a;b" -P check_no_heap.cmake).
+execute_process(COMMAND ${NM} --defined-only ${ELF} OUTPUT_VARIABLE symbols RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NM} ${ELF} failed")
+endif()
+set(found "")
+foreach(sym IN LISTS FORBIDDEN)
+  if(symbols MATCHES "[ \t]${sym}\n")
+    list(APPEND found ${sym})
+  endif()
+endforeach()
+if(found)
+  message(FATAL_ERROR "${ELF} links heap/exception symbols: ${found} (see the .map beside it for who pulls them)")
+endif()
