@@ -110,6 +110,8 @@ const char* IkServer::tsai7_seed_name() const noexcept {
 }
 
 void IkServer::start() {
+  // Set-up may throw: a second start would overwrite a joinable thread (std::terminate).
+  if (thread_.joinable()) throw std::logic_error("IkServer::start: already running");
   running_.store(true);
   thread_ = std::thread([this] { run(); });
 }

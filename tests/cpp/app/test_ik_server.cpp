@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <vector>
 
 #include "armloop/app/ik_server.hpp"
@@ -122,6 +123,15 @@ TEST_F(IkServerTest, AnUnreachableTargetGivesAFiniteClosestReach) {
   EXPECT_EQ(int{out.status}, kUnreachable);
   EXPECT_TRUE(std::isfinite(out.err_m));
   for (double v : out.q) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST_F(IkServerTest, StartsOnceAndStopsIdempotently) {
+  server.start();
+  EXPECT_THROW(server.start(), std::logic_error);
+  server.stop();
+  server.stop();
+  server.start();  // a stopped server starts again
+  server.stop();
 }
 
 }  // namespace

@@ -57,8 +57,8 @@ class IkServer {
   IkServer(const std::string& lcm_url, bool use_seed_net = true);
   ~IkServer();
 
-  void start();
-  void stop();
+  void start();  // the IK thread; throws std::logic_error when already started
+  void stop();   // joins it; a no-op when not started
 
   // The whole answer to one request's bytes, without LCM (tests use it):
   // fills `out` (utime left 0) and updates the counters.
