@@ -38,12 +38,6 @@ static int joints_ok(int32_t n_joints, int32_t n_inputs, int32_t n_outputs, cons
   return 1;
 }
 
-static int norm_ok(int32_t n_inputs, int32_t n_outputs, const double* in_mean, const double* in_inv_std,
-                   const double* out_mean, const double* out_std) {
-  return nn_finite_d(in_mean, n_inputs) && nn_finite_d(in_inv_std, n_inputs) && nn_finite_d(out_mean, n_outputs) &&
-         nn_finite_d(out_std, n_outputs);
-}
-
 static int limits_ok(int32_t n, const double* q_default, const double* lo, const double* hi) {
   int32_t i;
   if (n < 1 || n > ARMLOOP_NN_IK_MAX_JOINTS) return 0;
@@ -70,8 +64,8 @@ static int s8_layer_ok(const armloop_nn_dense_s8_params* p, int requantised, int
   ((m)->stages != NULL && (m)->n_stages >= 1 && limits_ok((m)->n_joints, (m)->q_default, (m)->q_lower, (m)->q_upper))
 #define IK_SEED_STAGE_OK(m, st, written)                                                                            \
   (joints_ok((m)->n_joints, (st)->n_inputs, (st)->n_outputs, (st)->input_joints, (st)->output_joints, (written)) && \
-   norm_ok((st)->n_inputs, (st)->n_outputs, (st)->input_mean, (st)->input_inv_std, (st)->output_mean,               \
-           (st)->output_std) &&                                                                                     \
+   nn_norm_ok((st)->n_inputs, (st)->n_outputs, (st)->input_mean, (st)->input_inv_std, (st)->output_mean,            \
+              (st)->output_std) &&                                                                                  \
    (st)->n_layers >= 1 && (st)->layers != NULL)
 
 armloop_nn_status armloop_nn_ik_seed_f32_validate(const armloop_nn_ik_seed_f32_model* m) {

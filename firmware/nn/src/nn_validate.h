@@ -24,6 +24,13 @@ static inline int nn_finite_d(const double* v, int32_t n) {
   return 1;
 }
 
+/* The input and output normalisation of a net or stage all finite. */
+static inline int nn_norm_ok(int32_t n_inputs, int32_t n_outputs, const double* in_mean, const double* in_inv_std,
+                             const double* out_mean, const double* out_std) {
+  return nn_finite_d(in_mean, n_inputs) && nn_finite_d(in_inv_std, n_inputs) && nn_finite_d(out_mean, n_outputs) &&
+         nn_finite_d(out_std, n_outputs);
+}
+
 /* float parameters finite (the vector exp/tanh clamp their argument, so a
  * NaN weight would not even propagate the same way on every path) */
 static inline int nn_finite_f(const float* v, size_t n) {

@@ -46,8 +46,7 @@ armloop_nn_status armloop_nn_rnn_f32_validate(const armloop_nn_rnn_f32_model* m)
   H = m->hidden_size;
   if (!nn_dim_ok(I) || !nn_dim_ok(H) || !nn_dim_ok(m->fc_size) || !nn_dim_ok(m->output_size))
     return ARMLOOP_NN_BAD_MODEL;
-  if (!nn_finite_d(m->input_mean, I) || !nn_finite_d(m->input_inv_std, I) ||
-      !nn_finite_d(m->output_mean, m->output_size) || !nn_finite_d(m->output_std, m->output_size))
+  if (!nn_norm_ok(I, m->output_size, m->input_mean, m->input_inv_std, m->output_mean, m->output_std))
     return ARMLOOP_NN_BAD_MODEL;
   if (m->cell == ARMLOOP_NN_CELL_LSTM) {
     const armloop_nn_lstm_f32_params* p = m->lstm;
@@ -140,8 +139,7 @@ armloop_nn_status armloop_nn_rnn_s8_validate(const armloop_nn_rnn_s8_model* m) {
   H = m->hidden_size;
   if (!nn_dim_ok(I) || !nn_dim_ok(H) || !nn_dim_ok(m->fc_size) || !nn_dim_ok(m->output_size))
     return ARMLOOP_NN_BAD_MODEL;
-  if (!nn_finite_d(m->input_mean, I) || !nn_finite_d(m->input_inv_std, I) ||
-      !nn_finite_d(m->output_mean, m->output_size) || !nn_finite_d(m->output_std, m->output_size) ||
+  if (!nn_norm_ok(I, m->output_size, m->input_mean, m->input_inv_std, m->output_mean, m->output_std) ||
       !nn_finite_d(m->head_out_scale, m->output_size))
     return ARMLOOP_NN_BAD_MODEL;
   if (!isfinite(m->input_scale) || !(m->input_scale > 0.0)) return ARMLOOP_NN_BAD_MODEL;
