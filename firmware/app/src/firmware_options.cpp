@@ -142,8 +142,7 @@ FirmwareOptions FirmwareOptions::parse(int argc, char** argv) {
     }
   }
 
-  o.controller = flags.text("controller", "asmc");
-  o.controller_kind = parse_controller(o.controller);
+  o.controller_kind = parse_controller(flags.text("controller", "asmc"));
   o.precision = learned::parse_precision(flags.text("precision", "f32"));
   o.nn_input = parse_nn_input(flags.text("nn-input", "measured"));
   const auto trajectories = flags.all("trajectory");

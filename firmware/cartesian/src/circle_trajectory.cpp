@@ -58,15 +58,22 @@ double elbow_for_distance(double l1, double l2, double r) {
   return c < -1.0 || c > 1.0 ? std::nan("") : std::acos(c);
 }
 
-}  // namespace
+std::invalid_argument bad(const std::string& what) { return std::invalid_argument("cartesian:circle: " + what); }
 
-CircleTrajectory::CircleTrajectory(const CircleSpec& spec, const Vec2& anchor)
-    : spec_(spec), anchor_(anchor), model_(ik::make_twolink_model(tick_options(spec))) {
-  const auto bad = [](const std::string& what) { return std::invalid_argument("cartesian:circle: " + what); };
+// Runs before model_ is built from the spec (member order), so a bad
+// max_iterations gets this message, not make_model's.
+const CircleSpec& checked(const CircleSpec& spec) {
   if (!(std::isfinite(spec.radius_m) && spec.radius_m > 0.0)) throw bad("radius must be finite and > 0 m");
   if (!(std::isfinite(spec.period_s) && spec.period_s > 0.0)) throw bad("period must be finite and > 0 s");
   if (!(std::isfinite(spec.ramp_s) && spec.ramp_s > 0.0)) throw bad("ramp must be finite and > 0 s");
   if (spec.max_iterations < 1 || spec.max_iterations > 100) throw bad("max_iterations must be 1..100");
+  return spec;
+}
+
+}  // namespace
+
+CircleTrajectory::CircleTrajectory(const CircleSpec& spec, const Vec2& anchor)
+    : spec_(checked(spec)), anchor_(anchor), model_(ik::make_twolink_model(tick_options(spec))) {
   if (!all_finite(anchor)) throw bad("the start pose is not finite");
   ws_ = ik::make_workspace(model_);
   name_ = "cartesian:circle:" + fmt(spec.radius_m) + ":" + fmt(spec.period_s);

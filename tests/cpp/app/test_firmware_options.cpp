@@ -38,7 +38,7 @@ TEST(FirmwareOptions, Defaults) {
     EXPECT_EQ(o.drives[j].mapping.direction, 1);
     EXPECT_EQ(o.drives[j].mapping.zero_offset_rev, 0.0);
   }
-  EXPECT_EQ(o.controller, "asmc");
+  EXPECT_STREQ(controller_name(o.controller_kind), "asmc");
   EXPECT_EQ(o.controller_kind, ControllerKind::kAsmc);
   EXPECT_EQ(o.precision, learned::Precision::kF32);
   EXPECT_EQ(o.nn_input, NetInput::kMeasuredReference);
@@ -114,7 +114,7 @@ TEST(FirmwareOptions, EveryFlagReachesItsField) {
   EXPECT_EQ(o.drives[1].mapping.direction, 1);
   EXPECT_EQ(o.drives[0].mapping.zero_offset_rev, 0.25);
   EXPECT_EQ(o.drives[1].mapping.zero_offset_rev, -3.0);
-  EXPECT_EQ(o.controller, "gru+asmc");
+  EXPECT_STREQ(controller_name(o.controller_kind), "gru+asmc");
   EXPECT_EQ(o.controller_kind, ControllerKind::kGruAsmc);
   EXPECT_EQ(o.precision, learned::Precision::kS8);
   EXPECT_EQ(o.nn_input, NetInput::kDesired);

@@ -203,6 +203,18 @@ TEST(CircleTrajectory, RefusesCirclesTheArmCannotFollow) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("elbow"), std::string::npos) << e.what();
   }
+  // The spec is checked before the IK model is built from it: its own message.
+  for (const int iterations : {0, 101}) {
+    CircleSpec spec = spec_of(0.3, 3.0);
+    spec.max_iterations = iterations;
+    try {
+      CircleTrajectory(spec, kAnchor);
+      FAIL() << "no throw for max_iterations " << iterations;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("cartesian:circle: max_iterations must be 1..100"), std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 TEST(ReferenceFactory, ParsesCartesianSpecsAndPassesTheRestOn) {

@@ -22,8 +22,7 @@ struct FirmwareOptions {
   LoopConfig loop;
   double duration_s = 10.0;
   std::array<DriveConfig, kJoints> drives;
-  std::string controller = "asmc";       // as given: asmc | none | lstm | gru | lstm+asmc | gru+asmc
-  ControllerKind controller_kind = ControllerKind::kAsmc;
+  ControllerKind controller_kind = ControllerKind::kAsmc;  // --controller (controller_name gives it back)
   learned::Precision precision = learned::Precision::kF32;  // of the learned nets
   NetInput nn_input = NetInput::kMeasuredReference;
   std::vector<std::string> trajectories{"sines:1"};  // the first is selected

@@ -104,7 +104,6 @@ struct IkWorkspace {
   Jacobian<N> trial = Jacobian<N>::Zero();     // at a trial step's q
   Jacobian<N> masked = Jacobian<N>::Zero();    // columns of joints held at a limit zeroed
   std::unique_ptr<std::byte[], ScratchDeleter> seed_scratch;  // the seed net's scratch
-  std::size_t seed_scratch_bytes = 0;
 };
 
 // Set-up: allocates the seed net's scratch (64-byte aligned). Throws std::bad_alloc.

@@ -117,8 +117,8 @@ template <int N>
 IkWorkspace<N> make_workspace(const IkModel<N>& model) {
   IkWorkspace<N> ws;
   if (model.seed_net != nullptr) {
-    ws.seed_scratch_bytes = std::max<std::size_t>(model.seed_net->scratch_bytes, 64);
-    ws.seed_scratch.reset(new (std::align_val_t(64)) std::byte[ws.seed_scratch_bytes]);
+    const std::size_t bytes = std::max<std::size_t>(model.seed_net->scratch_bytes, 64);
+    ws.seed_scratch.reset(new (std::align_val_t(64)) std::byte[bytes]);
   }
   return ws;
 }
