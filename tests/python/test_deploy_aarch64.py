@@ -17,7 +17,7 @@ import pytest
 import armloop.closed_loop as closed_loop
 from armloop import deploy
 from closed_loop_support import assert_tracks_sines1_within_the_papers_error, run
-from deploy_support import build_cross_preset
+from deploy_support import assert_self_test_passed, build_cross_preset
 
 
 def report(line: str) -> None:
@@ -57,11 +57,8 @@ def test_self_test_passes_under_qemu(aarch64_firmware):
     proc = subprocess.run(deploy.qemu_command(aarch64_firmware) + ["--self-test"],
                           capture_output=True, text=True, timeout=300)
     report(proc.stdout.rstrip())
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    lines = proc.stdout.splitlines()
+    lines = assert_self_test_passed(proc)
     assert "(NN kernels: portable)" in lines[0]
-    checks = [line for line in lines if line.startswith(("PASS", "FAIL"))]
-    assert len(checks) == 5 and all(line.startswith("PASS") for line in checks), checks
     assert "5 of 5 checks passed" in lines[-1]
 
 

@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from armloop import paths
+from deploy_support import assert_self_test_passed
 
 
 @pytest.mark.usefixtures("build_dir")
@@ -18,9 +19,7 @@ def test_native_self_test_passes():
     binary = paths.binary("armloop_firmware")
     proc = subprocess.run([str(binary), "--self-test"], capture_output=True, text=True, timeout=120)
     print("\n" + proc.stdout)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    checks = [line for line in proc.stdout.splitlines() if line.startswith(("PASS", "FAIL"))]
-    assert len(checks) == 5 and all(line.startswith("PASS") for line in checks), checks
+    assert_self_test_passed(proc)
 
 
 def test_asmc_reference_generator_writes_the_header_and_rejects_bad_usage(tmp_path):

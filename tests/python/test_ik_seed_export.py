@@ -6,7 +6,6 @@ firmware/models/tsai7_ik_* headers, when they exist."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -19,51 +18,18 @@ from armloop.ik import seed_export, seed_intref
 from armloop.ik.arms import TSAI7
 from armloop.ik.data import uniform_joint_samples
 from armloop.ik.seednet import IkSeedNet, fit_normalisation, predict
+from nn_c_support import CFLAGS, NN_INCLUDE, NN_SRC, VARIANTS, c_array, compile_c, gcc, runtime_objects
 
 REPO = paths.REPO_ROOT
-NN_INCLUDE = REPO / "firmware" / "nn" / "include"
-NN_SRC = REPO / "firmware" / "nn" / "src"
 HARNESS = REPO / "tests" / "nn" / "ik_seed_harness.c"
 MODELS = REPO / "firmware" / "models"
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
-VARIANTS = {"default": [], "portable": ["-DARMLOOP_NN_PORTABLE"], "native": ["-march=native"]}
 F32_ATOL = 2e-5  # rad, times output_std; float32 layers vs torch's summation order
-
-
-def gcc() -> str:
-    path = shutil.which("gcc")
-    if not path:
-        pytest.skip("no gcc on this machine")
-    return path
-
-
-def _gcc(cmd: list[str]) -> None:
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"compile failed:\n{' '.join(cmd)}\n{proc.stderr[-6000:]}"
-
-
-_OBJECTS: dict[str, list[Path]] = {}
-
-
-def runtime_objects(variant: str, tmp_root: Path) -> list[Path]:
-    """firmware/nn/src/*.c compiled once per variant per session (same flags as the harness)."""
-    if variant not in _OBJECTS:
-        d = tmp_root / f"ik_seed_runtime_{variant}"
-        d.mkdir(parents=True, exist_ok=True)
-        objs = []
-        for src in sorted(NN_SRC.glob("*.c")):
-            obj = d / (src.stem + ".o")
-            _gcc([gcc(), *CFLAGS, *VARIANTS[variant], "-I", str(NN_INCLUDE), "-I", str(NN_SRC), "-c", str(src),
-                  "-o", str(obj)])
-            objs.append(obj)
-        _OBJECTS[variant] = objs
-    return _OBJECTS[variant]
 
 
 def compile_harness(out: Path, header_dir: Path, prefix: str, variant: str = "default") -> Path:
     exe = out / f"ik_seed_{prefix}_{variant}"
-    objs = runtime_objects(variant, out.parent)
-    _gcc([gcc(), *CFLAGS, *VARIANTS[variant], "-I", str(NN_INCLUDE), "-I", str(NN_SRC), "-I", str(header_dir),
+    objs = runtime_objects(out.parent, variant)
+    compile_c([gcc(), *CFLAGS, *VARIANTS[variant], "-I", str(NN_INCLUDE), "-I", str(NN_SRC), "-I", str(header_dir),
           f'-DSEED_HEADER="{prefix}.h"', f'-DSEED_VECTORS="{prefix}_vectors.h"', f"-DSEED_PREFIX={prefix}",
           f"-DSEED_S8={1 if prefix.endswith('_s8') else 0}", str(HARNESS), *map(str, objs), "-lm", "-o", str(exe)])
     return exe
@@ -82,23 +48,12 @@ def run_harness(exe: Path, mode: str = "vectors", stdin: str | None = None, extr
     return head, rows
 
 
-def c_values(text: str, name: str, dtype=float) -> np.ndarray:
-    import re
-
-    m = re.search(r"const \w+ " + re.escape(name) + r"(?:\[[^\]=;]*\])+ = \{(.*?)\};", text, re.S)
-    assert m, f"{name} not in header"
-    toks = [t for t in m.group(1).replace("{", " ").replace("}", " ").replace("\n", " ").split(",") if t.strip()]
-    if dtype is float:
-        return np.array([float(t.strip().rstrip("f")) for t in toks])
-    return np.array([int(t) for t in toks], dtype=np.int64)
-
-
 def check_pair(header_dir: Path, prefix: str, out: Path, variants=tuple(VARIANTS)) -> dict:
     s8 = prefix.endswith("_s8")
     vec = (header_dir / f"{prefix}_vectors.h").read_text()
     text = (header_dir / f"{prefix}.h").read_text()
-    n_j = int(c_values(text, f"{prefix}_q_default").size)
-    q_torch = c_values(vec, f"{prefix}_vectors_q_torch").reshape(-1, n_j)
+    n_j = int(c_array(text, f"{prefix}_q_default").size)
+    q_torch = c_array(vec, f"{prefix}_vectors_q_torch").reshape(-1, n_j)
     measured = {}
     for variant in variants:
         exe = compile_harness(out, header_dir, prefix, variant)
@@ -109,10 +64,10 @@ def check_pair(header_dir: Path, prefix: str, out: Path, variants=tuple(VARIANTS
         assert q.shape == q_torch.shape and np.all(status == 0)
         if s8:
             acc = np.array([[int(v) for v in r[2 + n_j:]] for r in rows])
-            acc_ref = c_values(vec, f"{prefix}_vectors_acc", int).reshape(acc.shape)
+            acc_ref = c_array(vec, f"{prefix}_vectors_acc", int).reshape(acc.shape)
             bad = np.argwhere(acc != acc_ref)
             assert bad.size == 0, f"{prefix} ({variant}): accumulators differ at {bad[:3].tolist()}"
-            q_ref = c_values(vec, f"{prefix}_vectors_q").reshape(q.shape)
+            q_ref = c_array(vec, f"{prefix}_vectors_q").reshape(q.shape)
             assert np.array_equal(q.astype(np.float32), q_ref.astype(np.float32)), f"{prefix} ({variant}): q"
             measured[variant] = float(np.abs(q - q_torch).max())
         else:
@@ -121,8 +76,8 @@ def check_pair(header_dir: Path, prefix: str, out: Path, variants=tuple(VARIANTS
                 name = f"{prefix}_s{s}_output_std"
                 if name not in text:
                     break
-                oj = c_values(text, f"{prefix}_s{s}_output_joints", int)
-                std[oj] = c_values(text, name)
+                oj = c_array(text, f"{prefix}_s{s}_output_joints", int)
+                std[oj] = c_array(text, name)
             err = np.abs(q - q_torch)
             tol = F32_ATOL * std[None, :] + 1e-6 * np.abs(q_torch)
             assert np.all(err <= tol), f"{prefix} ({variant}): f32 vs torch {err.max():.3g} rad"

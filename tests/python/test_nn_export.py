@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -42,14 +41,14 @@ import pytest
 
 from armloop import paths
 from armloop.learn import intref, quantize
+from nn_c_support import (CFLAGS, NN_INCLUDE, NN_SRC, VARIANTS, c_array, compile_c, gcc, runtime_objects,
+                          runtime_sources)
 
 torch = pytest.importorskip("torch")
 from armloop.learn import export  # noqa: E402  (needs torch)
 from armloop.learn.models import InverseDynamicsRNN, save_model  # noqa: E402
 
 REPO = paths.REPO_ROOT
-NN_INCLUDE = REPO / "firmware" / "nn" / "include"
-NN_SRC = Path(os.environ.get("ARMLOOP_NN_SRC", REPO / "firmware" / "nn" / "src"))
 HARNESS = REPO / "tests" / "nn" / "nn_harness.c"
 MODELS_DIR = REPO / "firmware" / "models"
 SHIPPED = ("twolink_lstm_f32", "twolink_lstm_s8", "twolink_gru_f32", "twolink_gru_s8")
@@ -57,7 +56,6 @@ SHIPPED = ("twolink_lstm_f32", "twolink_lstm_s8", "twolink_gru_f32", "twolink_gr
 F32_ATOL_NORM = 2e-5
 F32_RTOL = 1e-5
 S8_TAU_RTOL = 1e-9
-VARIANTS = {"default": [], "portable": ["-DARMLOOP_NN_PORTABLE"], "native": ["-march=native"]}
 FIXED_COMMIT = "0000000000000000000000000000000000000000"
 
 
@@ -72,59 +70,6 @@ def small_model(cell: str, hidden: int = 16, fc: int = 8, seed: int = 0, normali
     return m
 
 
-_ARRAY_RE = r"(?:static )?const \w+ {name}(?:\[[^\]=;]*\])+ = \{{(.*?)\}};"
-
-
-def c_array(text: str, name: str, dtype=float) -> np.ndarray:
-    """The values of one `static const T name[...] = {...};` of a generated header."""
-    m = re.search(_ARRAY_RE.format(name=re.escape(name)), text, re.S)
-    assert m, f"{name} not in header"
-    toks = [t.strip() for t in m.group(1).replace("{", " ").replace("}", " ").split(",")]
-    toks = [t for t in toks if t]
-    if dtype is float:
-        return np.array([float(t.rstrip("f")) for t in toks], dtype=np.float64)
-    return np.array([int(t) for t in toks], dtype=np.int64)
-
-
-def runtime_sources() -> list[Path]:
-    srcs = sorted(NN_SRC.glob("*.c"))
-    if not srcs:
-        pytest.skip(f"the C runtime is not there yet ({NN_SRC} has no .c files)")
-    return srcs
-
-
-def gcc() -> str:
-    path = shutil.which("gcc")
-    if not path:
-        pytest.skip("no gcc on this machine")
-    return path
-
-
-_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
-_RUNTIME_OBJECTS: dict[tuple[str, str], list[Path]] = {}
-
-
-def _gcc(cmd: list[str]) -> None:
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"compile failed:\n{' '.join(cmd)}\n{proc.stderr[-6000:]}"
-
-
-def runtime_objects(out: Path, variant: str) -> list[Path]:
-    """firmware/nn/src/*.c compiled once per variant (the same flags as the harness)."""
-    key = (str(out), variant)
-    if key not in _RUNTIME_OBJECTS:
-        d = out / f"runtime_{variant}"
-        d.mkdir(exist_ok=True)
-        objs = []
-        for src in runtime_sources():
-            obj = d / (src.stem + ".o")
-            _gcc([gcc(), *_CFLAGS, "-I", str(NN_INCLUDE), "-I", str(NN_SRC), *VARIANTS[variant], "-c", str(src),
-                  "-o", str(obj)])
-            objs.append(obj)
-        _RUNTIME_OBJECTS[key] = objs
-    return _RUNTIME_OBJECTS[key]
-
-
 def compile_harness(out: Path, header_dir: Path | None = None, prefix: str | None = None,
                     variant: str = "default", vectors: bool = True) -> Path:
     """Builds the harness (model mode when prefix is given) against the runtime; returns the
@@ -132,14 +77,14 @@ def compile_harness(out: Path, header_dir: Path | None = None, prefix: str | Non
     tests/nn/nn_harness.c -lm -DMODEL_HEADER=... <variant flags>`, with the runtime's
     objects reused across models."""
     exe = out / f"harness_{prefix or 'act'}_{variant}{'' if vectors else '_stdin'}"
-    cmd = [gcc(), *_CFLAGS, "-I", str(NN_INCLUDE), "-I", str(NN_SRC)]
+    cmd = [gcc(), *CFLAGS, "-I", str(NN_INCLUDE), "-I", str(NN_SRC)]
     if prefix is not None:
         cmd += ["-I", str(header_dir), f'-DMODEL_HEADER="{prefix}.h"', f"-DNN_PREFIX={prefix}",
                 f"-DNN_S8={1 if prefix.endswith('_s8') else 0}"]
         if vectors:
             cmd.append(f'-DVECTORS_HEADER="{prefix}_vectors.h"')
     objs = runtime_objects(out, variant)
-    _gcc(cmd + VARIANTS[variant] + [str(HARNESS), *map(str, objs), "-lm", "-o", str(exe)])
+    compile_c(cmd + VARIANTS[variant] + [str(HARNESS), *map(str, objs), "-lm", "-o", str(exe)])
     return exe
 
 

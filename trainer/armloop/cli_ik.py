@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import numpy as np
 import typer
 
 
@@ -18,6 +17,8 @@ def ik(
 ) -> None:
     """Solve position targets with the firmware's IK (damped least squares with joint limits and
     bounded restarts, optionally seeded by the committed network); one row per target."""
+    import numpy as np  # here, not at the top: cli.py imports this module for every command
+
     from armloop import build as build_mod
     from armloop.ik_firmware import STATUSES, IkToolError, run_tool
 
